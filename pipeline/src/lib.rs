@@ -1,1 +1,8 @@
-
+//! The rubble pipeline: a cached DAG of stages that reproduces Sánchez & Scheeres (2014).
+//!
+//! - [`cache`]: content-addressed store with atomic writes and verified entries;
+//! - [`dag`]: stage declarations, scheduling, the event log, `explain`;
+//! - [`config`]: the TOML configuration, validated with file/line/key errors;
+//! - [`stages`]: the paper's stages (analytic models, population, figures, report).
+pub mod cache;
+pub mod dag;

@@ -1,0 +1,355 @@
+//! Content-addressed stage cache.
+//!
+//! Layout under the cache root (default `.rubble-cache/`):
+//! - `objects/<aa>/<rest-of-sha256>`: output bytes, named by their own hash;
+//! - `entries/<stage>/<key>.json`: one [`Entry`] per (stage, cache key), written last;
+//! - `last/<profile>/<stage>.json`: the [`KeyInputs`] of the newest successful run, for `explain`;
+//! - `lock`: an advisory file lock held for the whole of a `rubble run`.
+//!
+//! Invariants:
+//! - every file is written to a temporary name in the same directory, fsynced and renamed, so a reader
+//!   sees either the old bytes or the new ones;
+//! - an entry is written only after all its objects are durable, so a run killed at any moment leaves
+//!   either no entry (the stage re-runs) or a complete one;
+//! - an entry is trusted only if every object it names exists and hashes to the recorded value;
+//!   otherwise [`Cache::load_entry`] reports it as corrupt and the caller rebuilds.
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Lower-case hex sha256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(bytes.len() * 2);
+    for b in bytes {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
+}
+
+/// Everything a cache key is made of, kept in the entry so `explain` can say which part changed.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct KeyInputs {
+    pub stage: String,
+    pub version: u32,
+    /// Canonical JSON of the parameters the stage reads (and only those).
+    pub params: serde_json::Value,
+    /// Upstream stage → (output file → sha256). Failed optional upstreams appear as `{"<failed>": ""}`.
+    pub upstream: BTreeMap<String, BTreeMap<String, String>>,
+    /// Data manifest entry name → sha256 of the file.
+    pub data: BTreeMap<String, String>,
+}
+
+impl KeyInputs {
+    /// sha256 over length-prefixed fields, so that no two different inputs can serialise to the same
+    /// byte string (e.g. stage "ab" + params "c" vs stage "a" + params "bc").
+    pub fn key(&self) -> String {
+        let mut h = Sha256::new();
+        let mut field = |tag: &str, bytes: &[u8]| {
+            for part in [tag.as_bytes(), bytes] {
+                h.update((part.len() as u64).to_le_bytes());
+                h.update(part);
+            }
+        };
+        field("stage", self.stage.as_bytes());
+        field("version", &self.version.to_le_bytes());
+        // serde_json with the default (BTreeMap-backed) Map writes object keys sorted: canonical.
+        field("params", canonical_json(&self.params).as_bytes());
+        for (up, files) in &self.upstream {
+            field("upstream", up.as_bytes());
+            for (name, hash) in files {
+                field("file", name.as_bytes());
+                field("hash", hash.as_bytes());
+            }
+        }
+        for (name, hash) in &self.data {
+            field("data", name.as_bytes());
+            field("hash", hash.as_bytes());
+        }
+        hex(&h.finalize())
+    }
+}
+
+/// Compact JSON with sorted object keys (serde_json's default map is a BTreeMap).
+pub fn canonical_json(v: &serde_json::Value) -> String {
+    serde_json::to_string(v).expect("a serde_json::Value always serialises")
+}
+
+/// A completed stage run as recorded in the cache.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Entry {
+    pub key: String,
+    pub inputs: KeyInputs,
+    /// Output file name → sha256 of its bytes (the object name).
+    pub outputs: BTreeMap<String, String>,
+    pub elapsed_s: f64,
+}
+
+/// Why a cached entry could not be trusted.
+#[derive(Debug)]
+pub enum EntryState {
+    Missing,
+    Valid(Entry),
+    Corrupt(String),
+}
+
+pub struct Cache {
+    root: PathBuf,
+}
+
+/// Exclusive advisory lock on the cache; released on drop. A second `rubble run` waits for it.
+pub struct CacheLock {
+    _file: File,
+}
+
+impl Cache {
+    pub fn open(root: impl Into<PathBuf>) -> Result<Cache> {
+        let root = root.into();
+        for sub in ["objects", "entries", "last"] {
+            fs::create_dir_all(root.join(sub)).with_context(|| {
+                format!("creating cache directory {}", root.join(sub).display())
+            })?;
+        }
+        Ok(Cache { root })
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Blocks until this process holds the cache exclusively (std's `File::lock`, flock on Unix).
+    pub fn lock(&self, on_wait: impl FnOnce()) -> Result<CacheLock> {
+        let path = self.root.join("lock");
+        let file = File::options()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("opening lock file {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                on_wait();
+                file.lock()
+                    .with_context(|| format!("locking {}", path.display()))?;
+            }
+            Err(fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("locking {}", path.display()))
+            }
+        }
+        Ok(CacheLock { _file: file })
+    }
+
+    fn object_path(&self, hash: &str) -> PathBuf {
+        self.root.join("objects").join(&hash[..2]).join(&hash[2..])
+    }
+
+    fn entry_path(&self, stage: &str, key: &str) -> PathBuf {
+        self.root
+            .join("entries")
+            .join(stage)
+            .join(format!("{key}.json"))
+    }
+
+    fn last_path(&self, profile: &str, stage: &str) -> PathBuf {
+        self.root
+            .join("last")
+            .join(profile)
+            .join(format!("{stage}.json"))
+    }
+
+    /// Stores `bytes` under their hash (idempotent) and returns the hash.
+    pub fn put_object(&self, bytes: &[u8]) -> Result<String> {
+        let hash = sha256_hex(bytes);
+        let path = self.object_path(&hash);
+        if let Ok(existing) = fs::read(&path) {
+            if sha256_hex(&existing) == hash {
+                return Ok(hash);
+            }
+        }
+        write_atomic(&path, bytes)?;
+        Ok(hash)
+    }
+
+    pub fn get_object(&self, hash: &str) -> Result<Vec<u8>> {
+        let path = self.object_path(hash);
+        let bytes = fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+        anyhow::ensure!(
+            sha256_hex(&bytes) == hash,
+            "cache object {} does not match its hash",
+            path.display()
+        );
+        Ok(bytes)
+    }
+
+    /// Looks up the entry for `inputs` and verifies every object it names.
+    pub fn load_entry(&self, inputs: &KeyInputs) -> EntryState {
+        let key = inputs.key();
+        let path = self.entry_path(&inputs.stage, &key);
+        let text = match fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return EntryState::Missing,
+            Err(e) => return EntryState::Corrupt(format!("{}: {e}", path.display())),
+        };
+        let entry: Entry = match serde_json::from_str(&text) {
+            Ok(e) => e,
+            Err(e) => return EntryState::Corrupt(format!("{}: unreadable ({e})", path.display())),
+        };
+        if entry.key != key || &entry.inputs != inputs {
+            return EntryState::Corrupt(format!("{}: records other inputs", path.display()));
+        }
+        for (name, hash) in &entry.outputs {
+            let obj = self.object_path(hash);
+            match fs::read(&obj) {
+                Ok(bytes) if sha256_hex(&bytes) == *hash => {}
+                Ok(_) => {
+                    return EntryState::Corrupt(format!(
+                        "output `{name}` ({}) no longer matches its recorded sha256",
+                        obj.display()
+                    ))
+                }
+                Err(e) => {
+                    return EntryState::Corrupt(format!(
+                        "output `{name}` ({}) unreadable: {e}",
+                        obj.display()
+                    ))
+                }
+            }
+        }
+        EntryState::Valid(entry)
+    }
+
+    /// Records a finished run: objects first, then the entry, then the `last` pointer.
+    pub fn store_entry(
+        &self,
+        profile: &str,
+        inputs: KeyInputs,
+        outputs: &BTreeMap<String, Vec<u8>>,
+        elapsed_s: f64,
+    ) -> Result<Entry> {
+        let mut hashes = BTreeMap::new();
+        for (name, bytes) in outputs {
+            hashes.insert(name.clone(), self.put_object(bytes)?);
+        }
+        let entry = Entry {
+            key: inputs.key(),
+            inputs,
+            outputs: hashes,
+            elapsed_s,
+        };
+        let json = serde_json::to_vec_pretty(&entry)?;
+        write_atomic(&self.entry_path(&entry.inputs.stage, &entry.key), &json)?;
+        self.record_last(profile, &entry.inputs)?;
+        Ok(entry)
+    }
+
+    /// Points `last/<profile>/<stage>` at these inputs (also done on a cache hit, so `explain`
+    /// compares against what the newest run actually used).
+    pub fn record_last(&self, profile: &str, inputs: &KeyInputs) -> Result<()> {
+        let path = self.last_path(profile, &inputs.stage);
+        if let Ok(old) = fs::read(&path) {
+            if serde_json::from_slice::<KeyInputs>(&old).ok().as_ref() == Some(inputs) {
+                return Ok(());
+            }
+        }
+        write_atomic(&path, &serde_json::to_vec_pretty(inputs)?)
+    }
+
+    pub fn last_inputs(&self, profile: &str, stage: &str) -> Option<KeyInputs> {
+        let bytes = fs::read(self.last_path(profile, stage)).ok()?;
+        serde_json::from_slice(&bytes).ok()
+    }
+}
+
+/// Writes `bytes` to `path` so that readers see the old file or the complete new one: temp file in
+/// the same directory, fsync, rename, fsync the directory.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .with_context(|| format!("{} has no parent directory", path.display()))?;
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(
+        ".{file_name}.tmp-{}-{}",
+        std::process::id(),
+        unique()
+    ));
+    let result = (|| -> Result<()> {
+        let mut f = File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn unique() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    N.fetch_add(1, Ordering::Relaxed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs(stage: &str, params: serde_json::Value) -> KeyInputs {
+        KeyInputs {
+            stage: stage.into(),
+            version: 1,
+            params,
+            upstream: BTreeMap::new(),
+            data: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn length_prefixing_separates_fields() {
+        let a = inputs("ab", serde_json::json!("c"));
+        let b = inputs("a", serde_json::json!("bc"));
+        assert_ne!(a.key(), b.key());
+    }
+
+    #[test]
+    fn key_ignores_object_key_order_but_not_values() {
+        let a = inputs("s", serde_json::json!({"x": 1.0, "y": 2.0}));
+        let b: serde_json::Value = serde_json::from_str(r#"{"y": 2.0, "x": 1.0}"#).unwrap();
+        assert_eq!(a.key(), inputs("s", b).key());
+        assert_ne!(
+            a.key(),
+            inputs("s", serde_json::json!({"x": 1.0, "y": 2.5})).key()
+        );
+    }
+
+    #[test]
+    fn corrupt_object_is_detected() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = Cache::open(dir.path()).unwrap();
+        let inp = inputs("s", serde_json::json!({}));
+        let mut out = BTreeMap::new();
+        out.insert("values.json".to_string(), b"{\"a\":1}".to_vec());
+        let entry = cache.store_entry("quick", inp.clone(), &out, 0.0).unwrap();
+        assert!(matches!(cache.load_entry(&inp), EntryState::Valid(_)));
+        let obj = cache.object_path(&entry.outputs["values.json"]);
+        fs::write(&obj, b"tampered").unwrap();
+        assert!(matches!(cache.load_entry(&inp), EntryState::Corrupt(_)));
+    }
+}

@@ -1,0 +1,720 @@
+//! The stage DAG: declaration, cache-aware scheduling, the event log, and `explain`.
+//!
+//! A [`Stage`] declares what it reads (a projection of the config, upstream stages, data files) and
+//! produces named output files. Its cache key ([`KeyInputs::key`]) covers exactly those inputs plus
+//! an explicit version, so:
+//! - editing config text a stage does not read (a comment, another stage's plot colour) changes
+//!   nothing for it;
+//! - a stage whose re-run produced identical bytes leaves its dependents' keys unchanged (early
+//!   cutoff), because dependents hash upstream *outputs*, not upstream keys.
+//!
+//! Stages are pure functions of their inputs; the runner owns all I/O (cache, output folder).
+
+use crate::cache::{sha256_hex, write_atomic, Cache, Entry, EntryState, KeyInputs};
+use anyhow::{anyhow, bail, Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Output file name → bytes.
+pub type Outputs = BTreeMap<String, Vec<u8>>;
+
+type ParamsFn<C> = Arc<dyn Fn(&C) -> serde_json::Value + Send + Sync>;
+type RunFn = Arc<dyn Fn(&StageInput) -> Result<Outputs> + Send + Sync>;
+
+/// One node of the DAG.
+#[derive(Clone)]
+pub struct Stage<C> {
+    pub id: &'static str,
+    /// Bump when the stage's semantics change (new formula, new output format): forces a re-run.
+    pub version: u32,
+    pub about: &'static str,
+    /// Upstream stages whose outputs this stage reads; it does not run if one of them failed.
+    pub deps: Vec<&'static str>,
+    /// Upstream stages this stage reads if present, and runs without when they failed (the report).
+    pub optional_deps: Vec<&'static str>,
+    /// Data manifest entries this stage reads.
+    pub data: Vec<&'static str>,
+    /// The canonical parameters this stage reads: its projection of the config.
+    pub params: ParamsFn<C>,
+    pub run: RunFn,
+}
+
+impl<C> Stage<C> {
+    pub fn new(
+        id: &'static str,
+        version: u32,
+        about: &'static str,
+        params: impl Fn(&C) -> serde_json::Value + Send + Sync + 'static,
+        run: impl Fn(&StageInput) -> Result<Outputs> + Send + Sync + 'static,
+    ) -> Self {
+        Stage {
+            id,
+            version,
+            about,
+            deps: vec![],
+            optional_deps: vec![],
+            data: vec![],
+            params: Arc::new(params),
+            run: Arc::new(run),
+        }
+    }
+    pub fn deps(mut self, deps: &[&'static str]) -> Self {
+        self.deps = deps.to_vec();
+        self
+    }
+    pub fn optional_deps(mut self, deps: &[&'static str]) -> Self {
+        self.optional_deps = deps.to_vec();
+        self
+    }
+    pub fn data(mut self, data: &[&'static str]) -> Self {
+        self.data = data.to_vec();
+        self
+    }
+    fn all_deps(&self) -> impl Iterator<Item = &&'static str> {
+        self.deps.iter().chain(self.optional_deps.iter())
+    }
+}
+
+/// What a running stage sees.
+pub struct StageInput<'a> {
+    pub stage: &'a str,
+    pub profile: &'a str,
+    pub params: &'a serde_json::Value,
+    /// Upstream stage → its output files. Optional upstreams that failed are absent.
+    pub upstream: &'a BTreeMap<String, Outputs>,
+    /// Data manifest entry → verified local path.
+    pub data: &'a BTreeMap<String, PathBuf>,
+    pub progress: &'a StageProgress,
+}
+
+impl StageInput<'_> {
+    /// Deserialises this stage's parameters.
+    pub fn params<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
+        serde_json::from_value(self.params.clone())
+            .with_context(|| format!("stage `{}`: parameters do not deserialise", self.stage))
+    }
+    /// Bytes of an upstream output file.
+    pub fn upstream_file(&self, stage: &str, file: &str) -> Result<&[u8]> {
+        self.upstream
+            .get(stage)
+            .with_context(|| format!("stage `{}` needs upstream `{stage}`", self.stage))?
+            .get(file)
+            .map(|v| v.as_slice())
+            .with_context(|| format!("upstream `{stage}` has no output `{file}`"))
+    }
+    /// An upstream output parsed as JSON.
+    pub fn upstream_json<T: serde::de::DeserializeOwned>(
+        &self,
+        stage: &str,
+        file: &str,
+    ) -> Result<T> {
+        serde_json::from_slice(self.upstream_file(stage, file)?)
+            .with_context(|| format!("upstream `{stage}`/{file} is not the expected JSON"))
+    }
+    pub fn data_path(&self, name: &str) -> Result<&Path> {
+        self.data
+            .get(name)
+            .map(|p| p.as_path())
+            .with_context(|| format!("stage `{}` did not declare data `{name}`", self.stage))
+    }
+}
+
+/// Progress reporting for a stage. The bar only appears once the stage has run for a second, so
+/// quick stages print just their summary line.
+pub struct StageProgress {
+    bar: ProgressBar,
+    started: Instant,
+    shown: Mutex<bool>,
+    multi: Option<MultiProgress>,
+}
+
+impl StageProgress {
+    fn new(stage: &str, multi: Option<MultiProgress>) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>24} [{bar:30}] {pos}/{len} {msg} ({elapsed} elapsed, ETA {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(stage.to_string());
+        StageProgress {
+            bar,
+            started: Instant::now(),
+            shown: Mutex::new(false),
+            multi,
+        }
+    }
+    /// A progress handle that draws nothing (tests, library use).
+    pub fn hidden() -> Self {
+        Self::new("", None)
+    }
+    pub fn set_length(&self, len: u64) {
+        self.bar.set_length(len);
+        self.maybe_show();
+    }
+    pub fn set_position(&self, pos: u64) {
+        self.bar.set_position(pos);
+        self.maybe_show();
+    }
+    pub fn inc(&self, delta: u64) {
+        self.bar.inc(delta);
+        self.maybe_show();
+    }
+    pub fn set_message(&self, msg: impl Into<String>) {
+        self.bar.set_message(msg.into());
+    }
+    fn maybe_show(&self) {
+        if self.started.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        let mut shown = self.shown.lock().unwrap();
+        if !*shown {
+            if let Some(m) = &self.multi {
+                let b = m.add(self.bar.clone());
+                b.tick();
+            }
+            *shown = true;
+        }
+    }
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+        if let Some(m) = &self.multi {
+            m.remove(&self.bar);
+        }
+    }
+}
+
+/// What happened to one stage in one run: the event log that tests assert on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// Executed. `rebuilt` carries the reason when a corrupt cache entry was replaced.
+    Ran {
+        rebuilt: Option<String>,
+    },
+    Cached,
+    Failed(String),
+    /// Not run because a required upstream failed.
+    Skipped(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct StageEvent {
+    pub stage: String,
+    pub outcome: Outcome,
+    pub elapsed_s: f64,
+}
+
+#[derive(Debug, Default)]
+pub struct RunReport {
+    pub events: Vec<StageEvent>,
+}
+
+impl RunReport {
+    /// Stages that executed, in completion order.
+    pub fn ran(&self) -> Vec<&str> {
+        self.events
+            .iter()
+            .filter(|e| matches!(e.outcome, Outcome::Ran { .. }))
+            .map(|e| e.stage.as_str())
+            .collect()
+    }
+    pub fn cached(&self) -> Vec<&str> {
+        self.events
+            .iter()
+            .filter(|e| e.outcome == Outcome::Cached)
+            .map(|e| e.stage.as_str())
+            .collect()
+    }
+    pub fn failed(&self) -> Vec<&str> {
+        self.events
+            .iter()
+            .filter(|e| matches!(e.outcome, Outcome::Failed(_) | Outcome::Skipped(_)))
+            .map(|e| e.stage.as_str())
+            .collect()
+    }
+    pub fn outcome(&self, stage: &str) -> Option<&Outcome> {
+        self.events
+            .iter()
+            .find(|e| e.stage == stage)
+            .map(|e| &e.outcome)
+    }
+}
+
+/// Finds data manifest entries (implemented over the population crate's manifest; mocked in tests).
+pub trait DataResolver: Sync {
+    /// The verified path and sha256 of a data entry, or an error telling the user what to do.
+    fn resolve(&self, name: &str) -> Result<(PathBuf, String)>;
+}
+
+pub struct RunOptions<'a> {
+    pub profile: &'a str,
+    /// Stages to run; empty = all.
+    pub targets: Vec<String>,
+    /// Re-run the targets even when cached.
+    pub force: bool,
+    pub jobs: usize,
+    /// Where outputs are materialised: `<out_dir>/<stage>/<file>`.
+    pub out_dir: Option<&'a Path>,
+    /// Print progress bars and one summary line per stage.
+    pub interactive: bool,
+}
+
+/// The whole DAG plus the config it runs with.
+pub struct Dag<C> {
+    stages: Vec<Stage<C>>,
+}
+
+impl<C: Sync> Dag<C> {
+    /// Checks ids are unique, every dependency exists, and there is no cycle.
+    pub fn new(stages: Vec<Stage<C>>) -> Result<Self> {
+        let ids: BTreeSet<_> = stages.iter().map(|s| s.id).collect();
+        if ids.len() != stages.len() {
+            bail!("duplicate stage id in the DAG");
+        }
+        for s in &stages {
+            for d in s.all_deps() {
+                if !ids.contains(d) {
+                    bail!("stage `{}` depends on unknown stage `{d}`", s.id);
+                }
+            }
+        }
+        let dag = Dag { stages };
+        dag.topo_order(&dag.ids())?;
+        Ok(dag)
+    }
+
+    pub fn stages(&self) -> &[Stage<C>] {
+        &self.stages
+    }
+
+    pub fn ids(&self) -> Vec<String> {
+        self.stages.iter().map(|s| s.id.to_string()).collect()
+    }
+
+    pub fn stage(&self, id: &str) -> Result<&Stage<C>> {
+        self.stages.iter().find(|s| s.id == id).ok_or_else(|| {
+            anyhow!(
+                "unknown stage `{id}`; valid stages are: {}",
+                self.ids().join(", ")
+            )
+        })
+    }
+
+    /// The targets and everything they depend on, in a deterministic topological order.
+    pub fn closure(&self, targets: &[String]) -> Result<Vec<String>> {
+        let mut want = BTreeSet::new();
+        let mut stack: Vec<String> = if targets.is_empty() {
+            self.ids()
+        } else {
+            targets.to_vec()
+        };
+        while let Some(id) = stack.pop() {
+            let s = self.stage(&id)?;
+            if want.insert(s.id.to_string()) {
+                stack.extend(s.all_deps().map(|d| d.to_string()));
+            }
+        }
+        self.topo_order(&want.into_iter().collect::<Vec<_>>())
+    }
+
+    /// Kahn's algorithm, ties broken by declaration order so output is stable.
+    fn topo_order(&self, subset: &[String]) -> Result<Vec<String>> {
+        let set: BTreeSet<&str> = subset.iter().map(|s| s.as_str()).collect();
+        let mut done: BTreeSet<&str> = BTreeSet::new();
+        let mut order = vec![];
+        while order.len() < set.len() {
+            let next = self.stages.iter().find(|s| {
+                set.contains(s.id)
+                    && !done.contains(s.id)
+                    && s.all_deps().all(|d| !set.contains(d) || done.contains(d))
+            });
+            match next {
+                Some(s) => {
+                    done.insert(s.id);
+                    order.push(s.id.to_string());
+                }
+                None => bail!("the stage graph has a cycle among: {:?}", set),
+            }
+        }
+        Ok(order)
+    }
+
+    fn key_inputs(
+        &self,
+        stage: &Stage<C>,
+        config: &C,
+        upstream: &BTreeMap<String, BTreeMap<String, String>>,
+        data: &BTreeMap<String, String>,
+    ) -> KeyInputs {
+        KeyInputs {
+            stage: stage.id.to_string(),
+            version: stage.version,
+            params: (stage.params)(config),
+            upstream: upstream.clone(),
+            data: data.clone(),
+        }
+    }
+
+    /// Runs the selected stages in dependency order, independent ones in parallel (up to `jobs`),
+    /// reusing cache entries whose inputs are unchanged.
+    pub fn run(
+        &self,
+        config: &C,
+        cache: &Cache,
+        resolver: &dyn DataResolver,
+        opts: &RunOptions,
+    ) -> Result<RunReport> {
+        let order = self.closure(&opts.targets)?;
+        let forced: BTreeSet<String> = if !opts.force {
+            BTreeSet::new()
+        } else if opts.targets.is_empty() {
+            order.iter().cloned().collect()
+        } else {
+            opts.targets.iter().cloned().collect()
+        };
+        let multi = opts.interactive.then(MultiProgress::new);
+        let say = |line: String| {
+            if let Some(m) = &multi {
+                let _ = m.println(line);
+            }
+        };
+
+        // stage → Ok(entry) | Err(reason it has no outputs)
+        let mut results: BTreeMap<String, std::result::Result<Entry, String>> = BTreeMap::new();
+        let mut report = RunReport::default();
+        let mut pending: Vec<String> = order.clone();
+        let mut running = 0usize;
+        let (tx, rx) = mpsc::channel::<(String, KeyInputs, Result<Outputs>, f64, Option<String>)>();
+
+        std::thread::scope(|scope| -> Result<()> {
+            loop {
+                // Start every stage whose upstreams are settled, cached ones inline.
+                let mut i = 0;
+                while i < pending.len() {
+                    let id = pending[i].clone();
+                    let stage = self.stage(&id)?;
+                    let settled = stage.all_deps().all(|d| results.contains_key(*d));
+                    if !settled {
+                        i += 1;
+                        continue;
+                    }
+                    if let Some(bad) = stage.deps.iter().find(|d| results[**d].is_err()) {
+                        let why = format!("upstream `{bad}` failed");
+                        say(format!("{:>10}  {:<24} ({why})", "skipped", id));
+                        results.insert(id.clone(), Err(why.clone()));
+                        report.events.push(StageEvent {
+                            stage: id,
+                            outcome: Outcome::Skipped(why),
+                            elapsed_s: 0.0,
+                        });
+                        pending.remove(i);
+                        continue;
+                    }
+                    if running >= opts.jobs.max(1) {
+                        break;
+                    }
+                    pending.remove(i);
+                    let t0 = Instant::now();
+                    // Resolve data files (hash-verified) before anything else.
+                    let mut data_hashes = BTreeMap::new();
+                    let mut data_paths = BTreeMap::new();
+                    let mut data_err = None;
+                    for name in &stage.data {
+                        match resolver.resolve(name) {
+                            Ok((p, h)) => {
+                                data_paths.insert(name.to_string(), p);
+                                data_hashes.insert(name.to_string(), h);
+                            }
+                            Err(e) => {
+                                data_err = Some(format!("{e:#}"));
+                                break;
+                            }
+                        }
+                    }
+                    if let Some(e) = data_err {
+                        say(format!("{:>10}  {:<24} {e}", "FAILED", id));
+                        results.insert(id.clone(), Err(e.clone()));
+                        report.events.push(StageEvent {
+                            stage: id,
+                            outcome: Outcome::Failed(e),
+                            elapsed_s: t0.elapsed().as_secs_f64(),
+                        });
+                        continue;
+                    }
+                    let upstream_hashes: BTreeMap<String, BTreeMap<String, String>> = stage
+                        .all_deps()
+                        .map(|d| {
+                            let files = match &results[*d] {
+                                Ok(e) => e.outputs.clone(),
+                                Err(_) => BTreeMap::from([("<failed>".to_string(), String::new())]),
+                            };
+                            (d.to_string(), files)
+                        })
+                        .collect();
+                    let inputs = self.key_inputs(stage, config, &upstream_hashes, &data_hashes);
+                    let mut rebuilt = None;
+                    if !forced.contains(&id) {
+                        match cache.load_entry(&inputs) {
+                            EntryState::Valid(entry) => {
+                                cache.record_last(opts.profile, &inputs)?;
+                                if let Some(out) = opts.out_dir {
+                                    materialise(cache, out, &entry)?;
+                                }
+                                say(format!(
+                                    "{:>10}  {:<24} ({:.2} s when it ran)",
+                                    "cached", id, entry.elapsed_s
+                                ));
+                                results.insert(id.clone(), Ok(entry));
+                                report.events.push(StageEvent {
+                                    stage: id,
+                                    outcome: Outcome::Cached,
+                                    elapsed_s: t0.elapsed().as_secs_f64(),
+                                });
+                                continue;
+                            }
+                            EntryState::Corrupt(why) => {
+                                say(format!(
+                                    "{:>10}  {:<24} cache entry corrupt ({why}); rebuilding",
+                                    "warning", id
+                                ));
+                                rebuilt = Some(why);
+                            }
+                            EntryState::Missing => {}
+                        }
+                    }
+                    // Load upstream bytes and run on a worker thread.
+                    let mut upstream = BTreeMap::new();
+                    for (d, files) in &upstream_hashes {
+                        if files.contains_key("<failed>") {
+                            continue;
+                        }
+                        let mut o = Outputs::new();
+                        for (name, hash) in files {
+                            o.insert(name.clone(), cache.get_object(hash)?);
+                        }
+                        upstream.insert(d.clone(), o);
+                    }
+                    let tx = tx.clone();
+                    let run = stage.run.clone();
+                    let profile = opts.profile;
+                    let multi = multi.clone();
+                    running += 1;
+                    scope.spawn(move || {
+                        let progress = StageProgress::new(&id, multi);
+                        let input = StageInput {
+                            stage: &id,
+                            profile,
+                            params: &inputs.params,
+                            upstream: &upstream,
+                            data: &data_paths,
+                            progress: &progress,
+                        };
+                        let out =
+                            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&input)))
+                                .unwrap_or_else(|p| {
+                                    let msg = p
+                                        .downcast_ref::<String>()
+                                        .cloned()
+                                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                                        .unwrap_or_else(|| "panic".into());
+                                    Err(anyhow!("stage panicked: {msg}"))
+                                });
+                        progress.finish();
+                        let _ = tx.send((id, inputs, out, t0.elapsed().as_secs_f64(), rebuilt));
+                    });
+                }
+                if running == 0 {
+                    if pending.is_empty() {
+                        return Ok(());
+                    }
+                    bail!("scheduler stalled with pending stages {pending:?}");
+                }
+                // Wait for one worker to finish and record it.
+                let (id, inputs, out, elapsed, rebuilt) = rx.recv().expect("workers hold a sender");
+                running -= 1;
+                match out.and_then(|o| {
+                    let e = cache.store_entry(opts.profile, inputs, &o, elapsed)?;
+                    if let Some(dir) = opts.out_dir {
+                        materialise(cache, dir, &e)?;
+                    }
+                    Ok(e)
+                }) {
+                    Ok(entry) => {
+                        say(format!("{:>10}  {:<24} {:.2} s", "ran", id, elapsed));
+                        results.insert(id.clone(), Ok(entry));
+                        report.events.push(StageEvent {
+                            stage: id,
+                            outcome: Outcome::Ran { rebuilt },
+                            elapsed_s: elapsed,
+                        });
+                    }
+                    Err(e) => {
+                        let msg = format!("{e:#}");
+                        say(format!("{:>10}  {:<24} {msg}", "FAILED", id));
+                        results.insert(id.clone(), Err(msg.clone()));
+                        report.events.push(StageEvent {
+                            stage: id,
+                            outcome: Outcome::Failed(msg),
+                            elapsed_s: elapsed,
+                        });
+                    }
+                }
+            }
+        })?;
+        Ok(report)
+    }
+
+    /// For each stage in the closure of `target`: fresh, or the reasons it would re-run.
+    pub fn explain(
+        &self,
+        config: &C,
+        cache: &Cache,
+        resolver: &dyn DataResolver,
+        profile: &str,
+        targets: &[String],
+    ) -> Result<Vec<(String, Freshness)>> {
+        let order = self.closure(targets)?;
+        let mut known: BTreeMap<String, Option<BTreeMap<String, String>>> = BTreeMap::new();
+        let mut out = vec![];
+        for id in order {
+            let stage = self.stage(&id)?;
+            let mut reasons = vec![];
+            let mut data = BTreeMap::new();
+            for name in &stage.data {
+                match resolver.resolve(name) {
+                    Ok((_, h)) => {
+                        data.insert(name.to_string(), h);
+                    }
+                    Err(e) => reasons.push(format!("data `{name}` unavailable: {e:#}")),
+                }
+            }
+            let mut upstream = BTreeMap::new();
+            for d in stage.all_deps() {
+                match &known[*d] {
+                    Some(files) => {
+                        upstream.insert(d.to_string(), files.clone());
+                    }
+                    None => reasons.push(format!(
+                        "upstream `{d}` will re-run; this stage re-runs if its outputs change"
+                    )),
+                }
+            }
+            if !reasons.is_empty() {
+                known.insert(id.clone(), None);
+                out.push((id, Freshness::Stale(reasons)));
+                continue;
+            }
+            let inputs = self.key_inputs(stage, config, &upstream, &data);
+            match cache.load_entry(&inputs) {
+                EntryState::Valid(e) => {
+                    known.insert(id.clone(), Some(e.outputs.clone()));
+                    out.push((id, Freshness::Fresh));
+                }
+                state => {
+                    let mut reasons = match cache.last_inputs(profile, &id) {
+                        None => vec![format!("never run with profile `{profile}`")],
+                        Some(last) => diff_inputs(&last, &inputs),
+                    };
+                    if let EntryState::Corrupt(why) = state {
+                        reasons.push(format!("cache entry corrupt: {why}"));
+                    } else if reasons.is_empty() {
+                        reasons.push("no cache entry for the current inputs".into());
+                    }
+                    known.insert(id.clone(), None);
+                    out.push((id, Freshness::Stale(reasons)));
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Freshness {
+    Fresh,
+    Stale(Vec<String>),
+}
+
+/// Human-readable differences between the inputs of the last run and the current ones.
+pub fn diff_inputs(last: &KeyInputs, now: &KeyInputs) -> Vec<String> {
+    let mut r = vec![];
+    if last.version != now.version {
+        r.push(format!("stage version {} → {}", last.version, now.version));
+    }
+    diff_json("", &last.params, &now.params, &mut r);
+    for (up, files) in &now.upstream {
+        match last.upstream.get(up) {
+            None => r.push(format!("new upstream `{up}`")),
+            Some(old) if old != files => {
+                let changed: Vec<_> = files
+                    .iter()
+                    .filter(|(k, v)| old.get(*k) != Some(*v))
+                    .map(|(k, _)| k.as_str())
+                    .chain(
+                        old.keys()
+                            .filter(|k| !files.contains_key(*k))
+                            .map(|k| k.as_str()),
+                    )
+                    .collect();
+                r.push(format!(
+                    "upstream `{up}` outputs changed: {}",
+                    changed.join(", ")
+                ));
+            }
+            _ => {}
+        }
+    }
+    for (name, hash) in &now.data {
+        if last.data.get(name) != Some(hash) {
+            r.push(format!(
+                "data file `{name}` changed (sha256 {})",
+                &hash[..12.min(hash.len())]
+            ));
+        }
+    }
+    r
+}
+
+fn diff_json(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value::Object;
+    match (a, b) {
+        (Object(x), Object(y)) => {
+            let keys: BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => diff_json(&p, u, v, out),
+                    (None, Some(v)) => out.push(format!("parameter `{p}` added: {v}")),
+                    (Some(u), None) => out.push(format!("parameter `{p}` removed (was {u})")),
+                    (None, None) => {}
+                }
+            }
+        }
+        _ if a != b => out.push(format!("parameter `{path}`: {a} → {b}")),
+        _ => {}
+    }
+}
+
+/// Copies an entry's outputs to `<out>/<stage>/`, rewriting only files whose bytes differ.
+fn materialise(cache: &Cache, out: &Path, entry: &Entry) -> Result<()> {
+    let dir = out.join(&entry.inputs.stage);
+    for (name, hash) in &entry.outputs {
+        let path = dir.join(name);
+        if let Ok(existing) = std::fs::read(&path) {
+            if sha256_hex(&existing) == *hash {
+                continue;
+            }
+        }
+        write_atomic(&path, &cache.get_object(hash)?)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,268 @@
+//! Event-log tests in the style of salsa: after each kind of change, assert exactly which stages
+//! re-ran. Synthetic stages with a JSON config keep these independent of the paper's physics.
+
+use anyhow::Result;
+use rubble_pipeline::cache::Cache;
+use rubble_pipeline::dag::{Dag, DataResolver, Freshness, Outcome, Outputs, RunOptions, Stage};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+struct NoData;
+impl DataResolver for NoData {
+    fn resolve(&self, name: &str) -> Result<(PathBuf, String)> {
+        anyhow::bail!("data `{name}` is not available in this test")
+    }
+}
+
+/// a → b → d, a → c → d; `b` reads only `cfg.b`, its output is `floor(b)` so fractional edits give
+/// identical output (early cutoff); `plot` reads `cfg.colour` and a's output.
+fn dag(counter: Arc<AtomicUsize>) -> Dag<Value> {
+    let c = move || {
+        let k = counter.clone();
+        move || {
+            k.fetch_add(1, Ordering::SeqCst);
+        }
+    };
+    let out = |name: &str, v: Value| -> Outputs {
+        Outputs::from([(name.to_string(), serde_json::to_vec(&v).unwrap())])
+    };
+    let (ca, cb, cc, cd, cp) = (c(), c(), c(), c(), c());
+    Dag::new(vec![
+        Stage::new(
+            "a",
+            1,
+            "source",
+            |cfg: &Value| cfg["a"].clone(),
+            move |i| {
+                ca();
+                Ok(out("a.json", i.params.clone()))
+            },
+        ),
+        Stage::new(
+            "b",
+            1,
+            "floor of b",
+            |cfg: &Value| cfg["b"].clone(),
+            move |i| {
+                cb();
+                let a: Value = i.upstream_json("a", "a.json")?;
+                Ok(out(
+                    "b.json",
+                    json!({"a": a, "b": i.params.as_f64().unwrap().floor()}),
+                ))
+            },
+        )
+        .deps(&["a"]),
+        Stage::new(
+            "c",
+            1,
+            "copy of a",
+            |_: &Value| json!(null),
+            move |i| {
+                cc();
+                Ok(out("c.json", i.upstream_json::<Value>("a", "a.json")?))
+            },
+        )
+        .deps(&["a"]),
+        Stage::new(
+            "d",
+            1,
+            "join",
+            |_: &Value| json!(null),
+            move |i| {
+                cd();
+                let b: Value = i.upstream_json("b", "b.json")?;
+                let c: Value = i.upstream_json("c", "c.json")?;
+                Ok(out("d.json", json!([b, c])))
+            },
+        )
+        .deps(&["b", "c"]),
+        Stage::new(
+            "plot",
+            1,
+            "styled",
+            |cfg: &Value| cfg["colour"].clone(),
+            move |i| {
+                cp();
+                Ok(out("plot.txt", i.params.clone()))
+            },
+        )
+        .deps(&["a"]),
+    ])
+    .unwrap()
+}
+
+fn opts<'a>(targets: &[&str]) -> RunOptions<'a> {
+    RunOptions {
+        profile: "test",
+        targets: targets.iter().map(|s| s.to_string()).collect(),
+        force: false,
+        jobs: 2,
+        out_dir: None,
+        interactive: false,
+    }
+}
+
+fn sorted(mut v: Vec<&str>) -> Vec<&str> {
+    v.sort();
+    v
+}
+
+#[test]
+fn reruns_exactly_what_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let n = Arc::new(AtomicUsize::new(0));
+    let dag = dag(n.clone());
+    let mut cfg = json!({"a": 1, "b": 2.0, "colour": "red", "comment": "x"});
+
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(sorted(r.ran()), vec!["a", "b", "c", "d", "plot"]);
+
+    // No change: nothing runs.
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert!(r.ran().is_empty(), "{:?}", r.events);
+    assert_eq!(r.cached().len(), 5);
+
+    // A key no stage reads (like a comment): nothing runs.
+    cfg["comment"] = json!("edited");
+    assert!(dag
+        .run(&cfg, &cache, &NoData, &opts(&[]))
+        .unwrap()
+        .ran()
+        .is_empty());
+
+    // A plot colour: only the plot re-runs.
+    cfg["colour"] = json!("blue");
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(r.ran(), vec!["plot"]);
+
+    // b's parameter changes its output: b and its dependent d re-run, a and c do not.
+    cfg["b"] = json!(3.0);
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(sorted(r.ran()), vec!["b", "d"]);
+
+    // Early cutoff: b re-runs but yields identical bytes, so d stays cached.
+    cfg["b"] = json!(3.5);
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(r.ran(), vec!["b"]);
+    assert_eq!(r.outcome("d"), Some(&Outcome::Cached));
+
+    // Changing the root re-runs everything downstream of it.
+    cfg["a"] = json!(7);
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(sorted(r.ran()), vec!["a", "b", "c", "d", "plot"]);
+
+    // Going back to an earlier configuration is a cache hit (content-addressed, not "last run").
+    cfg["a"] = json!(1);
+    cfg["b"] = json!(3.0);
+    cfg["colour"] = json!("blue");
+    assert!(dag
+        .run(&cfg, &cache, &NoData, &opts(&[]))
+        .unwrap()
+        .ran()
+        .is_empty());
+}
+
+#[test]
+fn one_stage_runs_with_what_it_needs_and_force_reruns_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let dag = dag(Arc::new(AtomicUsize::new(0)));
+    let cfg = json!({"a": 1, "b": 2.0, "colour": "red"});
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&["b"])).unwrap();
+    assert_eq!(sorted(r.ran()), vec!["a", "b"]);
+    let mut o = opts(&["b"]);
+    o.force = true;
+    let r = dag.run(&cfg, &cache, &NoData, &o).unwrap();
+    assert_eq!(r.ran(), vec!["b"]);
+    assert_eq!(r.cached(), vec!["a"]);
+}
+
+#[test]
+fn explain_names_the_parameter_that_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let dag = dag(Arc::new(AtomicUsize::new(0)));
+    let mut cfg = json!({"a": 1, "b": 2.0, "colour": "red"});
+    let e = dag
+        .explain(&cfg, &cache, &NoData, "test", &["d".into()])
+        .unwrap();
+    assert!(matches!(&e[0].1, Freshness::Stale(r) if r[0].contains("never run")));
+    dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    cfg["b"] = json!(5.0);
+    let e = dag
+        .explain(&cfg, &cache, &NoData, "test", &["d".into()])
+        .unwrap();
+    let get = |id: &str| e.iter().find(|(s, _)| s == id).unwrap().1.clone();
+    assert_eq!(get("a"), Freshness::Fresh);
+    assert_eq!(get("c"), Freshness::Fresh);
+    match get("b") {
+        Freshness::Stale(r) => assert!(r.iter().any(|x| x.contains("2.0 → 5.0")), "{r:?}"),
+        f => panic!("b should be stale: {f:?}"),
+    }
+    match get("d") {
+        Freshness::Stale(r) => assert!(r[0].contains("upstream `b` will re-run"), "{r:?}"),
+        f => panic!("d should be stale: {f:?}"),
+    }
+}
+
+#[test]
+fn unknown_stage_lists_valid_ones() {
+    let dag = dag(Arc::new(AtomicUsize::new(0)));
+    let err = dag.closure(&["nope".into()]).unwrap_err().to_string();
+    assert!(
+        err.contains("unknown stage `nope`") && err.contains("a, b, c, d, plot"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_failed_stage_skips_its_dependents_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let dag = dag(Arc::new(AtomicUsize::new(0)));
+    // b's params are not a number: its run fails (unwrap on None panics → reported as failure).
+    let cfg = json!({"a": 1, "b": "oops", "colour": "red"});
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert!(matches!(r.outcome("b"), Some(Outcome::Failed(_))));
+    assert!(matches!(r.outcome("d"), Some(Outcome::Skipped(_))));
+    assert_eq!(r.outcome("c"), Some(&Outcome::Ran { rebuilt: None }));
+    assert_eq!(r.outcome("plot"), Some(&Outcome::Ran { rebuilt: None }));
+}
+
+#[test]
+fn corrupt_entry_is_reported_and_rebuilt() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let dag = dag(Arc::new(AtomicUsize::new(0)));
+    let cfg = json!({"a": 1, "b": 2.0, "colour": "red"});
+    dag.run(&cfg, &cache, &NoData, &opts(&["a"])).unwrap();
+    // Flip the bytes of every object (only a's output exists).
+    for f in walk(&dir.path().join("objects")) {
+        std::fs::write(&f, b"garbage").unwrap();
+    }
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&["a"])).unwrap();
+    assert!(
+        matches!(r.outcome("a"), Some(Outcome::Ran { rebuilt: Some(_) })),
+        "{:?}",
+        r.events
+    );
+    let r = dag.run(&cfg, &cache, &NoData, &opts(&["a"])).unwrap();
+    assert_eq!(r.cached(), vec!["a"]);
+}
+
+fn walk(dir: &std::path::Path) -> Vec<PathBuf> {
+    let mut v = vec![];
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            v.extend(walk(&p));
+        } else {
+            v.push(p);
+        }
+    }
+    v
+}
