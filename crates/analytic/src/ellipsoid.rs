@@ -1,0 +1,134 @@
+//! Gravitational coefficients of a homogeneous ellipsoid (§5.1), via Carlson's symmetric integral R_D.
+//!
+//! ω_α² = 2πGρ αβγ ∫0^∞ dv / ((α²+v) √((α²+v)(β²+v)(γ²+v))) and permutations. Since
+//! R_D(x, y, z) = (3/2) ∫0^∞ dt / ((t+z) √((t+x)(t+y)(t+z))), the integral is (2/3) R_D(β², γ², α²).
+//! In Chandrasekhar's normalisation A_i = αβγ ∫ dv/((a_i²+v)Δ), so ω_i² = 2πGρ A_i and Σ A_i = 2.
+
+use serde::Serialize;
+
+use crate::error::{non_negative, ordered, positive, AnalyticError, Result};
+use crate::G_SI;
+
+/// Carlson's symmetric elliptic integral of the second kind R_D(x, y, z), by the duplication
+/// algorithm of Carlson (1995, Numer. Algorithms 10, 13–26) with its fifth-order series, relative
+/// error ~1e-16. Requires x, y >= 0 with x + y > 0, and z > 0.
+pub fn carlson_rd(x: f64, y: f64, z: f64) -> Result<f64> {
+    non_negative("x", x)?;
+    non_negative("y", y)?;
+    positive("z", z)?;
+    if x + y == 0.0 {
+        return Err(AnalyticError::OutOfRange {
+            name: "x",
+            value: x,
+            allowed: "x + y > 0 (at most one of x, y may be zero)",
+        });
+    }
+    const TOLERANCE: f64 = 1e-16;
+    let a0 = (x + 3.0 * z + y) / 5.0;
+    let q =
+        (TOLERANCE / 4.0).powf(-1.0 / 6.0) * (a0 - x).abs().max((a0 - y).abs()).max((a0 - z).abs());
+    let (mut xm, mut ym, mut zm, mut am) = (x, y, z, a0);
+    let mut pow4 = 1.0; // 4^{-m}
+    let mut sum = 0.0;
+    while pow4 * q >= am.abs() {
+        let (sx, sy, sz) = (xm.sqrt(), ym.sqrt(), zm.sqrt());
+        let lambda = sx * sy + sx * sz + sy * sz;
+        sum += pow4 / (sz * (zm + lambda));
+        xm = 0.25 * (xm + lambda);
+        ym = 0.25 * (ym + lambda);
+        zm = 0.25 * (zm + lambda);
+        am = 0.25 * (am + lambda);
+        pow4 *= 0.25;
+    }
+    let xx = (a0 - x) * pow4 / am;
+    let yy = (a0 - y) * pow4 / am;
+    let zz = -(xx + yy) / 3.0;
+    let xy = xx * yy;
+    let z2 = zz * zz;
+    let e2 = xy - 6.0 * z2;
+    let e3 = (3.0 * xy - 8.0 * z2) * zz;
+    let e4 = 3.0 * (xy - z2) * z2;
+    let e5 = xy * z2 * zz;
+    let series = 1.0 - 3.0 * e2 / 14.0 + e3 / 6.0 + 9.0 * e2 * e2 / 88.0
+        - 3.0 * e4 / 22.0
+        - 9.0 * e2 * e3 / 52.0
+        + 3.0 * e5 / 26.0;
+    Ok(pow4 * series / (am * am.sqrt()) + 3.0 * sum)
+}
+
+/// A homogeneous ellipsoid with semi-axes α >= β >= γ > 0 (m), spinning about the γ axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ellipsoid {
+    /// Longest semi-axis α (m).
+    pub alpha_m: f64,
+    /// Intermediate semi-axis β (m).
+    pub beta_m: f64,
+    /// Shortest semi-axis γ (m), the spin axis.
+    pub gamma_m: f64,
+}
+
+/// ω_α², ω_β², ω_γ² (s⁻²) of an ellipsoid of given density.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GravityCoefficients {
+    /// ω_α² (s⁻²): spin at which gravity balances centrifugal acceleration along α.
+    pub omega_alpha_sq: f64,
+    /// ω_β² (s⁻²).
+    pub omega_beta_sq: f64,
+    /// ω_γ² (s⁻²).
+    pub omega_gamma_sq: f64,
+}
+
+impl Ellipsoid {
+    /// Validates α >= β >= γ > 0.
+    pub fn new(alpha_m: f64, beta_m: f64, gamma_m: f64) -> Result<Self> {
+        positive("alpha_m", alpha_m)?;
+        positive("beta_m", beta_m)?;
+        positive("gamma_m", gamma_m)?;
+        ordered("beta_m", beta_m, "alpha_m", alpha_m)?;
+        ordered("gamma_m", gamma_m, "beta_m", beta_m)?;
+        Ok(Self {
+            alpha_m,
+            beta_m,
+            gamma_m,
+        })
+    }
+
+    /// A sphere of the given radius.
+    pub fn sphere(radius_m: f64) -> Result<Self> {
+        Self::new(radius_m, radius_m, radius_m)
+    }
+
+    /// Chandrasekhar's index symbols [A_α, A_β, A_γ] (dimensionless, Σ = 2), computed with axes
+    /// scaled by α (R_D is homogeneous of degree −3/2) so any aspect ratio is safe.
+    pub fn index_symbols(&self) -> [f64; 3] {
+        let b = self.beta_m / self.alpha_m;
+        let c = self.gamma_m / self.alpha_m;
+        let (a2, b2, c2) = (1.0, b * b, c * c);
+        let pre = b * c * 2.0 / 3.0;
+        // Domains are valid by construction (all squares > 0), so unwrap cannot fail.
+        let rd = |x: f64, y: f64, z: f64| carlson_rd(x, y, z).expect("positive arguments");
+        [
+            pre * rd(b2, c2, a2),
+            pre * rd(a2, c2, b2),
+            pre * rd(a2, b2, c2),
+        ]
+    }
+
+    /// The paper's ω_α², ω_β², ω_γ² = 2πGρ A_i.
+    pub fn gravity_coefficients(&self, density_kg_m3: f64) -> Result<GravityCoefficients> {
+        positive("density_kg_m3", density_kg_m3)?;
+        let k = 2.0 * std::f64::consts::PI * G_SI * density_kg_m3;
+        let [a, b, c] = self.index_symbols();
+        Ok(GravityCoefficients {
+            omega_alpha_sq: k * a,
+            omega_beta_sq: k * b,
+            omega_gamma_sq: k * c,
+        })
+    }
+}
+
+/// ω² at which a sphere's surface gravity equals centrifugal acceleration: (4/3)πGρ (s⁻²).
+pub fn sphere_omega_sq(density_kg_m3: f64) -> Result<f64> {
+    positive("density_kg_m3", density_kg_m3)?;
+    Ok(4.0 / 3.0 * std::f64::consts::PI * G_SI * density_kg_m3)
+}

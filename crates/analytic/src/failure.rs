@@ -1,0 +1,332 @@
+//! Stress, Drucker–Prager failure and spin limits of a cohesive rubble pile (§5), the binary escape
+//! cut-off (§6.1) and the strength needed by a fast rotator (§6.4, 2008 TC3).
+//!
+//! Sign convention (Holsapple's): tension positive, so σ_x > 0 once ω > ω_α.
+
+use serde::Serialize;
+
+use crate::ellipsoid::{sphere_omega_sq, Ellipsoid};
+use crate::error::{
+    finite, friction_sine, non_negative, ordered, point_count, positive, AnalyticError, Result,
+};
+use crate::log_space;
+
+/// Principal stresses (Pa) at one interior point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PrincipalStresses {
+    /// σ_x along α (Pa).
+    pub sigma_x_pa: f64,
+    /// σ_y along β (Pa).
+    pub sigma_y_pa: f64,
+    /// σ_z along γ, the spin axis (Pa).
+    pub sigma_z_pa: f64,
+}
+
+/// Holsapple's elastic principal stresses of a spinning self-gravitating ellipsoid (§5.1):
+/// σ_x = −ρ/2 (ω_α² − ω²) α² 𝓔, σ_y = −ρ/2 (ω_β² − ω²) β² 𝓔, σ_z = −ρ/2 ω_γ² γ² 𝓔,
+/// 𝓔 = 1 − (x/α)² − (y/β)² − (z/γ)², for a point inside the body (𝓔 >= 0).
+pub fn principal_stresses(
+    body: &Ellipsoid,
+    density_kg_m3: f64,
+    spin_rad_s: f64,
+    point_m: [f64; 3],
+) -> Result<PrincipalStresses> {
+    let g = body.gravity_coefficients(density_kg_m3)?;
+    finite("spin_rad_s", spin_rad_s)?;
+    for &c in &point_m {
+        finite("point_m", c)?;
+    }
+    let e = 1.0
+        - (point_m[0] / body.alpha_m).powi(2)
+        - (point_m[1] / body.beta_m).powi(2)
+        - (point_m[2] / body.gamma_m).powi(2);
+    if e < 0.0 {
+        return Err(AnalyticError::OutOfRange {
+            name: "point_m",
+            value: e,
+            allowed: "a point inside the ellipsoid (1 − Σ(x_i/a_i)² >= 0)",
+        });
+    }
+    let w2 = spin_rad_s * spin_rad_s;
+    let h = -0.5 * density_kg_m3 * e;
+    Ok(PrincipalStresses {
+        sigma_x_pa: h * (g.omega_alpha_sq - w2) * body.alpha_m.powi(2),
+        sigma_y_pa: h * (g.omega_beta_sq - w2) * body.beta_m.powi(2),
+        sigma_z_pa: h * g.omega_gamma_sq * body.gamma_m.powi(2),
+    })
+}
+
+/// von Mises stress √J2 = √((σx−σy)² + (σy−σz)² + (σz−σx)²)/√6 (Pa).
+pub fn von_mises_sqrt_j2(s: &PrincipalStresses) -> f64 {
+    let (a, b, c) = (s.sigma_x_pa, s.sigma_y_pa, s.sigma_z_pa);
+    (((a - b).powi(2) + (b - c).powi(2) + (c - a).powi(2)) / 6.0).sqrt()
+}
+
+/// Outcome of the Drucker–Prager check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DruckerPragerCheck {
+    /// √J2 (Pa).
+    pub sqrt_j2_pa: f64,
+    /// Right-hand side k − 2 sinφ/(√3(3 − sinφ)) (σx+σy+σz) (Pa).
+    pub allowed_pa: f64,
+    /// allowed − √J2 (Pa); >= 0 means stable.
+    pub margin_pa: f64,
+    /// margin >= 0.
+    pub stable: bool,
+}
+
+/// Drucker–Prager criterion (tensile upper limit), √J2 <= k − 2 sinφ/(√3(3−sinφ)) I1, with
+/// k = σ_Y/√3 (Desai & Siriwardane).
+pub fn drucker_prager(
+    stresses: &PrincipalStresses,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+) -> Result<DruckerPragerCheck> {
+    non_negative("strength_pa", strength_pa)?;
+    let s = friction_sine("friction_angle_deg", friction_angle_deg)?;
+    let sqrt3 = 3f64.sqrt();
+    let i1 = stresses.sigma_x_pa + stresses.sigma_y_pa + stresses.sigma_z_pa;
+    let sqrt_j2 = von_mises_sqrt_j2(stresses);
+    let allowed = strength_pa / sqrt3 - 2.0 * s / (sqrt3 * (3.0 - s)) * i1;
+    let margin = allowed - sqrt_j2;
+    Ok(DruckerPragerCheck {
+        sqrt_j2_pa: sqrt_j2,
+        allowed_pa: allowed,
+        margin_pa: margin,
+        stable: margin >= 0.0,
+    })
+}
+
+/// Which closed-form spin limit of §5.2–5.3 to use (all at the body centre, 𝓔 = 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum FailureModel {
+    /// ω² <= ω_α² + (2/(ρα²)) ((3 − sinφ)/(3 + sinφ)) σ_Y (σ_x ≫ σ_y, σ_z).
+    Elongate,
+    /// ω² <= ω_α² + (2/(3ρα²)) ((3 − sinφ)/(1 + sinφ)) σ_Y (σ_x = σ_y ≫ σ_z).
+    Oblate,
+    /// ω² <= ω_α² + σ_Y/(ρα²): the elongate limit at φ = 90°; friction angle ignored. Used for
+    /// the population figures.
+    Conservative,
+}
+
+/// The cohesive term added to ω_α² by a failure model (s⁻²).
+pub fn cohesive_spin_term(
+    model: FailureModel,
+    density_kg_m3: f64,
+    alpha_m: f64,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+) -> Result<f64> {
+    positive("density_kg_m3", density_kg_m3)?;
+    positive("alpha_m", alpha_m)?;
+    non_negative("strength_pa", strength_pa)?;
+    let s = friction_sine("friction_angle_deg", friction_angle_deg)?;
+    let base = strength_pa / (density_kg_m3 * alpha_m * alpha_m);
+    Ok(match model {
+        FailureModel::Elongate => 2.0 * (3.0 - s) / (3.0 + s) * base,
+        FailureModel::Oblate => 2.0 / 3.0 * (3.0 - s) / (1.0 + s) * base,
+        FailureModel::Conservative => base,
+    })
+}
+
+/// Limiting ω² = ω_α² + cohesive term (s⁻²).
+pub fn failure_spin_sq(
+    model: FailureModel,
+    omega_alpha_sq: f64,
+    density_kg_m3: f64,
+    alpha_m: f64,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+) -> Result<f64> {
+    non_negative("omega_alpha_sq", omega_alpha_sq)?;
+    Ok(omega_alpha_sq
+        + cohesive_spin_term(
+            model,
+            density_kg_m3,
+            alpha_m,
+            strength_pa,
+            friction_angle_deg,
+        )?)
+}
+
+/// Ratio of the elongate over the oblate cohesive term, 3(1 + sinφ)/(3 + sinφ): 1 at 0°, 1.5 at 90°.
+pub fn shape_ratio_elongate_over_oblate(friction_angle_deg: f64) -> Result<f64> {
+    let s = friction_sine("friction_angle_deg", friction_angle_deg)?;
+    Ok(3.0 * (1.0 + s) / (3.0 + s))
+}
+
+/// Factor by which the strength inferred from a given spin excess changes if the elongate model is
+/// evaluated at φ instead of 90°: σ(φ)/σ(90°) = (3 + sinφ)/(2(3 − sinφ)). This is what the paper's
+/// "factor 0.8 and 0.7 at 45° and 30°" refers to: 0.808 and exactly 0.7 (and 0.5 at 0°).
+pub fn strength_reduction_factor(friction_angle_deg: f64) -> Result<f64> {
+    let s = friction_sine("friction_angle_deg", friction_angle_deg)?;
+    Ok((3.0 + s) / (2.0 * (3.0 - s)))
+}
+
+/// Failure spin period (h) of a sphere-like body of diameter D: α = D/2, ω_α² = (4/3)πGρ (a
+/// sphere of the given bulk density, as for the population figures) plus the model's cohesive term.
+pub fn spin_limit_period_h(
+    diameter_m: f64,
+    density_kg_m3: f64,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+    model: FailureModel,
+) -> Result<f64> {
+    positive("diameter_m", diameter_m)?;
+    let w2 = failure_spin_sq(
+        model,
+        sphere_omega_sq(density_kg_m3)?,
+        density_kg_m3,
+        0.5 * diameter_m,
+        strength_pa,
+        friction_angle_deg,
+    )?;
+    Ok(2.0 * std::f64::consts::PI / w2.sqrt() / 3600.0)
+}
+
+/// Smallest diameter of the default spin-limit curve, 1 m.
+pub const SPIN_CURVE_MIN_DIAMETER_M: f64 = 1.0;
+/// Largest diameter of the default spin-limit curve, 100 km.
+pub const SPIN_CURVE_MAX_DIAMETER_M: f64 = 1e5;
+
+/// A sampled spin-limit curve P(D).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpinLimitCurve {
+    /// Strength (Pa).
+    pub strength_pa: f64,
+    /// Bulk density (kg/m³).
+    pub density_kg_m3: f64,
+    /// Friction angle (deg).
+    pub friction_angle_deg: f64,
+    /// Model used.
+    pub model: FailureModel,
+    /// Log-spaced diameters (m).
+    pub diameter_m: Vec<f64>,
+    /// Failure period at each diameter (h).
+    pub period_h: Vec<f64>,
+}
+
+/// Samples [`spin_limit_period_h`] at `n_points` log-spaced diameters in [d_min, d_max].
+pub fn spin_limit_curve(
+    density_kg_m3: f64,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+    model: FailureModel,
+    min_diameter_m: f64,
+    max_diameter_m: f64,
+    n_points: usize,
+) -> Result<SpinLimitCurve> {
+    point_count("n_points", n_points)?;
+    positive("min_diameter_m", min_diameter_m)?;
+    positive("max_diameter_m", max_diameter_m)?;
+    ordered(
+        "min_diameter_m",
+        min_diameter_m,
+        "max_diameter_m",
+        max_diameter_m,
+    )?;
+    let diameter_m = log_space(min_diameter_m, max_diameter_m, n_points);
+    let period_h = diameter_m
+        .iter()
+        .map(|&d| spin_limit_period_h(d, density_kg_m3, strength_pa, friction_angle_deg, model))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(SpinLimitCurve {
+        strength_pa,
+        density_kg_m3,
+        friction_angle_deg,
+        model,
+        diameter_m,
+        period_h,
+    })
+}
+
+/// Escape ratio k = ω_esc²/ω_α² adopted here: 2.
+///
+/// Why 2: a piece released from a body rotating at ω moves at v = ω r relative to the remainder;
+/// it escapes if v² >= 2GM/r, while it was only just bound (zero-strength fission) at
+/// v² = GM/r. For a test fragment on the equator of a sphere this is ω² >= 2GM/R³ = 2 ω_sph²; for a
+/// contact pair of spheres separated by d it is ω² >= 2G M_tot/d³ = 2 ω_K², twice that pair's own
+/// zero-strength (Keplerian-contact) spin. Either way escape needs twice the gravitational spin
+/// limit ω_α² of the configuration, so with the paper's sphere model (ω_α² = ω_sph²) k = 2. Measured
+/// instead against the parent sphere's ω_sph², an equal-halves contact pair gives only k = 0.5
+/// ([`contact_pair_escape_ratio`]) < 1, i.e. every cohesive failure would escape and no cut-off
+/// would exist, so that reading is not usable with the sphere failure model. Not tuned to the paper.
+pub const ESCAPE_RATIO: f64 = 2.0;
+
+/// ω_esc²/ω_sph²(primary) for a contact pair of spheres of radii r1 (primary) and r2 = q r1 of the
+/// same density: 2(1 + q³)/(1 + q)³, running from 2 (q → 0, test fragment) to 0.5 (q = 1).
+/// Exposition only: it shows what mass ratio a given implied escape ratio would correspond to.
+pub fn contact_pair_escape_ratio(radius_ratio: f64) -> Result<f64> {
+    positive("radius_ratio", radius_ratio)?;
+    if radius_ratio > 1.0 {
+        return Err(AnalyticError::OutOfRange {
+            name: "radius_ratio",
+            value: radius_ratio,
+            allowed: "(0, 1] (secondary over primary radius)",
+        });
+    }
+    let q = radius_ratio;
+    Ok(2.0 * (1.0 + q * q * q) / (1.0 + q).powi(3))
+}
+
+/// Escape spin ω_esc² = k ω_sph² (s⁻²) for a sphere of bulk density ρ; k > 1.
+pub fn escape_spin_sq(density_kg_m3: f64, escape_ratio: f64) -> Result<f64> {
+    check_escape_ratio(escape_ratio)?;
+    Ok(escape_ratio * sphere_omega_sq(density_kg_m3)?)
+}
+
+/// Escape spin period (h), independent of size for the sphere model.
+pub fn escape_period_h(density_kg_m3: f64, escape_ratio: f64) -> Result<f64> {
+    Ok(2.0 * std::f64::consts::PI / escape_spin_sq(density_kg_m3, escape_ratio)?.sqrt() / 3600.0)
+}
+
+fn check_escape_ratio(escape_ratio: f64) -> Result<f64> {
+    if escape_ratio.is_finite() && escape_ratio > 1.0 {
+        Ok(escape_ratio)
+    } else {
+        Err(AnalyticError::OutOfRange {
+            name: "escape_ratio",
+            value: escape_ratio,
+            allowed: "finite and > 1 (escape must need more spin than gravitational failure)",
+        })
+    }
+}
+
+/// Diameter (m) at which the conservative cohesive failure spin equals the escape spin:
+/// α² = σ_Y/(ρ(ω_esc² − ω_α²)) = σ_Y/(ρ (k − 1) ω_sph²), D = 2α. Smaller bodies fail faster than
+/// escape, so their fission products separate at once and cannot form binaries.
+pub fn escape_cutoff_diameter_m(
+    strength_pa: f64,
+    density_kg_m3: f64,
+    escape_ratio: f64,
+) -> Result<f64> {
+    non_negative("strength_pa", strength_pa)?;
+    let w_sph = sphere_omega_sq(density_kg_m3)?;
+    let k = check_escape_ratio(escape_ratio)?;
+    Ok(2.0 * (strength_pa / (density_kg_m3 * (k - 1.0) * w_sph)).sqrt())
+}
+
+/// Escape ratio k = ω_esc²/ω_sph² that would put the cut-off of strength σ at diameter D:
+/// k = 1 + σ/(ρ α² ω_sph²). Used to show what the paper's quoted cut-offs imply.
+pub fn implied_escape_ratio(
+    strength_pa: f64,
+    density_kg_m3: f64,
+    cutoff_diameter_m: f64,
+) -> Result<f64> {
+    non_negative("strength_pa", strength_pa)?;
+    positive("cutoff_diameter_m", cutoff_diameter_m)?;
+    let w_sph = sphere_omega_sq(density_kg_m3)?;
+    let alpha = 0.5 * cutoff_diameter_m;
+    Ok(1.0 + strength_pa / (density_kg_m3 * alpha * alpha * w_sph))
+}
+
+/// Strength a sphere-like body of diameter D spinning with period P needs under the conservative
+/// model, σ_Y = ρ α² (ω² − ω_sph²), clamped at 0 for bodies below the gravitational limit (Pa).
+pub fn required_strength_pa(diameter_m: f64, density_kg_m3: f64, period_s: f64) -> Result<f64> {
+    positive("diameter_m", diameter_m)?;
+    positive("period_s", period_s)?;
+    let w_sph = sphere_omega_sq(density_kg_m3)?;
+    let w = 2.0 * std::f64::consts::PI / period_s;
+    let alpha = 0.5 * diameter_m;
+    Ok((density_kg_m3 * alpha * alpha * (w * w - w_sph)).max(0.0))
+}
