@@ -1,1 +1,35 @@
-//! placeholder
+//! rubble-dem: a soft-sphere discrete-element engine for the simulations of Sánchez & Scheeres
+//! (2014) §4 — granular bridges between boulders, a boulder pulled out of a regolith pond, and a
+//! spun-up cohesive rubble pile.
+//!
+//! * [`bodies`]: structure-of-arrays spheres with constraints.
+//! * [`contact`]: contact law as compile-time slots (normal / tangential / cohesion) matching
+//!   LAMMPS `pair gran/hooke/history`.
+//! * [`neighbor`]: spatial-hash + Verlet half list (O(N) memory), periodic minimum image.
+//! * [`walls`], [`terms`], [`gravity`]: contact partners and body forces.
+//! * [`sim`]: velocity-Verlet stepper (LAMMPS `fix nve/sphere`), deterministic for any thread count.
+//! * [`scene`]: TOML scenes, generators, protocols and outputs; [`io`]: CSV, VTK, LAMMPS data.
+
+pub mod bodies;
+pub mod contact;
+pub mod error;
+pub mod gravity;
+pub mod neighbor;
+pub mod rng;
+pub mod sim;
+pub mod terms;
+pub mod walls;
+
+pub use bodies::{Bodies, Constraint};
+pub use contact::{
+    CohesionModel, ConstantCohesion, ContactKind, ContactLaw, ContactState, LinearHistory,
+    NoCohesion, NoTangential, NormalSpringDashpot, TangentialModel, VanDerWaals,
+};
+pub use error::{DemError, Result};
+pub use gravity::{GravityMode, GravityTerm};
+pub use neighbor::{NeighborList, PeriodicBox};
+pub use sim::{
+    step, time_step_info, BodyTerms, ContactCounts, Simulation, TimeStepInfo, Workspace, World,
+};
+pub use terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp};
+pub use walls::{Wall, WallShape};

@@ -1,0 +1,351 @@
+//! Contact law, composed of one sub-model per slot (normal, tangential, cohesion), as LAMMPS
+//! `pair granular` does, but resolved at compile time: [`ContactLaw`] is generic over the
+//! tangential and cohesion slots, so a scene pays only for what it declares and there is no
+//! per-contact dynamic dispatch.
+//!
+//! The normal + tangential parts reproduce LAMMPS `pair gran/hooke/history` (with `dampflag` = 1)
+//! term for term (see `PairGranHookeHistory::compute`):
+//!
+//! * `ccel = k_n (r_i + r_j − r)/r − m_eff γ_n (v_r·Δ)/r²`, normal force `Δ·ccel` (Δ = x_i − x_j);
+//! * relative tangential velocity at the contact `v_tr = v_t + Δ × (r_i ω_i + r_j ω_j)/r`;
+//! * shear history `s += v_tr dt`, then projected onto the tangent plane `s −= (s·Δ/r²) Δ`;
+//! * `F_t = −(k_t s + m_eff γ_t v_tr)`, capped at `μ |ccel r|` with the history rescaled to
+//!   `s = (F_cap/|F_t|)(s + m_eff γ_t v_tr/k_t) − m_eff γ_t v_tr/k_t`;
+//! * torque `τ_i = −r_i (Δ × F_t)/r`, `τ_j = −r_j (Δ × F_t)/r`.
+//!
+//! Cohesion (the paper's Eq. 1, scaled by `C_s`) is subtracted from the normal force. **Choice:**
+//! the Coulomb cap uses the repulsive spring-dashpot part only (`μ |ccel r|`, exactly the LAMMPS
+//! expression), not the net force, so that cohesion neither creates nor removes friction capacity;
+//! a contact held in pure tension by cohesion therefore has (almost) no friction, which is the
+//! conservative choice for strength estimates.
+
+use glam::DVec3;
+
+/// Linear spring-dashpot normal model `F_n = k_n δ − m_eff γ_n v_n` (LAMMPS convention: γ_n
+/// multiplies the effective mass, units 1/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalSpringDashpot {
+    /// Normal stiffness k_n \[N/m\].
+    pub kn_n_m: f64,
+    /// Normal damping γ_n \[1/s\].
+    pub gamma_n_per_s: f64,
+}
+
+/// History carried by one contact (pair or body–wall).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactState {
+    /// Accumulated tangential (shear) displacement \[m\], LAMMPS `shear[3]`.
+    pub shear: DVec3,
+}
+
+/// How a pair/wall interaction ended up in one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[repr(u8)]
+pub enum ContactKind {
+    /// No interaction.
+    #[default]
+    None = 0,
+    /// Net normal force repulsive (or zero) while interacting.
+    Compression = 1,
+    /// Net normal force attractive (cohesion exceeds the spring-dashpot part).
+    Tension = 2,
+}
+
+/// Tangential slot.
+pub trait TangentialModel: Copy + Send + Sync + std::fmt::Debug {
+    /// Tangential force on i given the relative contact velocity; updates the shear history.
+    /// `cap_n` is the Coulomb cap magnitude (μ already applied).
+    fn force(
+        &self,
+        shear: &mut DVec3,
+        vtr: DVec3,
+        del: DVec3,
+        rsqinv: f64,
+        meff: f64,
+        fn_abs: f64,
+        dt: f64,
+    ) -> DVec3;
+    /// Stiffness used for time-step selection (0 if none).
+    fn stiffness(&self) -> f64;
+    /// Elastic energy stored in the shear spring.
+    fn energy(&self, shear: DVec3) -> f64;
+}
+
+/// Frictionless contacts.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NoTangential;
+
+impl TangentialModel for NoTangential {
+    #[inline(always)]
+    fn force(&self, _: &mut DVec3, _: DVec3, _: DVec3, _: f64, _: f64, _: f64, _: f64) -> DVec3 {
+        DVec3::ZERO
+    }
+    fn stiffness(&self) -> f64 {
+        0.0
+    }
+    fn energy(&self, _: DVec3) -> f64 {
+        0.0
+    }
+}
+
+/// Linear tangential spring with history, tangential dashpot and Coulomb cap (Silbert et al. 2001;
+/// LAMMPS `gran/hooke/history`, `dampflag` = 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearHistory {
+    /// Tangential stiffness k_t \[N/m\] (Silbert: 2/7 k_n).
+    pub kt_n_m: f64,
+    /// Tangential damping γ_t \[1/s\] (multiplies m_eff).
+    pub gamma_t_per_s: f64,
+    /// Coulomb friction coefficient μ.
+    pub mu: f64,
+}
+
+impl TangentialModel for LinearHistory {
+    #[inline(always)]
+    fn force(
+        &self,
+        shear: &mut DVec3,
+        vtr: DVec3,
+        del: DVec3,
+        rsqinv: f64,
+        meff: f64,
+        fn_abs: f64,
+        dt: f64,
+    ) -> DVec3 {
+        // LAMMPS order: increment, measure, project onto the tangent plane.
+        *shear += vtr * dt;
+        let shrmag = shear.length();
+        let rsht = shear.dot(del) * rsqinv;
+        *shear -= del * rsht;
+        let damp_t = meff * self.gamma_t_per_s;
+        let mut fs = -(*shear * self.kt_n_m + vtr * damp_t);
+        let fs_mag = fs.length();
+        let fcap = self.mu * fn_abs;
+        if fs_mag > fcap {
+            if shrmag != 0.0 {
+                let ratio = fcap / fs_mag;
+                let c = damp_t / self.kt_n_m;
+                *shear = (*shear + vtr * c) * ratio - vtr * c;
+                fs *= ratio;
+            } else {
+                fs = DVec3::ZERO;
+            }
+        }
+        fs
+    }
+    fn stiffness(&self) -> f64 {
+        self.kt_n_m
+    }
+    fn energy(&self, shear: DVec3) -> f64 {
+        0.5 * self.kt_n_m * shear.length_squared()
+    }
+}
+
+/// Cohesion slot: an attractive normal force magnitude.
+pub trait CohesionModel: Copy + Send + Sync + std::fmt::Debug {
+    /// Extra distance beyond touching over which the attraction acts (0 = contact only).
+    fn range_m(&self) -> f64;
+    /// Attractive force magnitude \[N\] for surface gap `gap_m` (negative = overlap) and the
+    /// Derjaguin effective radius `r_eff_m` = r1 r2/(r1+r2).
+    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64;
+    /// Whether the model is active at all (lets the compiler drop the code for `NoCohesion`).
+    const ACTIVE: bool;
+}
+
+/// No cohesion.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NoCohesion;
+
+impl CohesionModel for NoCohesion {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn range_m(&self) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn force(&self, _: f64, _: f64) -> f64 {
+        0.0
+    }
+}
+
+/// van der Waals contact cohesion, the paper's Eq. 1 scaled by `C_s`:
+/// `F = C_s A_h r1 r2/(r1 + r2)` while the spheres overlap (δ ≥ 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VanDerWaals {
+    /// A_h, the material constant related to the Hamaker constant \[N/m\] (lunar regolith 0.036).
+    pub hamaker_n_m: f64,
+    /// Dimensionless scale factor C_s (the paper uses 0.25 … 10).
+    pub scale: f64,
+}
+
+impl CohesionModel for VanDerWaals {
+    const ACTIVE: bool = true;
+    #[inline(always)]
+    fn range_m(&self) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64 {
+        if gap_m <= 0.0 {
+            self.scale * self.hamaker_n_m * r_eff_m
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Constant cohesive force between bodies in contact or within `range_m` of touching (the paper's
+/// "soft cohesive potential" for boulder aggregates, §4.4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConstantCohesion {
+    /// Force magnitude \[N\].
+    pub force_n: f64,
+    /// Proximity range beyond touching \[m\].
+    pub range_m: f64,
+}
+
+impl CohesionModel for ConstantCohesion {
+    const ACTIVE: bool = true;
+    #[inline(always)]
+    fn range_m(&self) -> f64 {
+        self.range_m
+    }
+    #[inline(always)]
+    fn force(&self, gap_m: f64, _: f64) -> f64 {
+        if gap_m <= self.range_m {
+            self.force_n
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A complete contact law: normal + tangential + cohesion slots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLaw<T: TangentialModel, C: CohesionModel> {
+    /// Normal slot.
+    pub normal: NormalSpringDashpot,
+    /// Tangential slot.
+    pub tangential: T,
+    /// Cohesion slot.
+    pub cohesion: C,
+}
+
+/// Result of one contact evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactOut {
+    /// Force on body i \[N\] (body j gets −f).
+    pub f: DVec3,
+    /// LAMMPS `tor` vector (Δ × F_t)/r; torque on i is −r_i·tor, on j −r_j·tor.
+    pub tor: DVec3,
+    /// Net normal force (positive = compression, negative = tension) \[N\].
+    pub fn_net: f64,
+    /// Classification.
+    pub kind: ContactKind,
+}
+
+impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
+    /// Distance beyond touching at which an interaction can start.
+    #[inline(always)]
+    pub fn range_m(&self) -> f64 {
+        self.cohesion.range_m()
+    }
+
+    /// Evaluate one contact. `del` = x_i − x_j (minimum image), `radsum` = r_i + r_j (for a wall:
+    /// r_i), `vr` = v_i − v_j, `wsum` = r_i ω_i + r_j ω_j, `meff` effective mass, `r_eff` the
+    /// cohesion radius.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate(
+        &self,
+        del: DVec3,
+        radsum: f64,
+        vr: DVec3,
+        wsum: DVec3,
+        meff: f64,
+        r_eff: f64,
+        state: &mut ContactState,
+        dt: f64,
+    ) -> ContactOut {
+        let rsq = del.length_squared();
+        let reach = radsum + self.cohesion.range_m();
+        if rsq >= reach * reach {
+            state.shear = DVec3::ZERO;
+            return ContactOut::default();
+        }
+        let r = rsq.sqrt();
+        let rinv = 1.0 / r;
+        let rsqinv = rinv * rinv;
+        let fcoh = if C::ACTIVE {
+            self.cohesion.force(r - radsum, r_eff)
+        } else {
+            0.0
+        };
+        if rsq >= radsum * radsum {
+            // Proximity cohesion only (no touching, no history).
+            state.shear = DVec3::ZERO;
+            if fcoh == 0.0 {
+                return ContactOut::default();
+            }
+            return ContactOut {
+                f: del * (-fcoh * rinv),
+                tor: DVec3::ZERO,
+                fn_net: -fcoh,
+                kind: ContactKind::Tension,
+            };
+        }
+        let vnnr = vr.dot(del);
+        let vn = del * (vnnr * rsqinv);
+        let vt = vr - vn;
+        let damp = meff * self.normal.gamma_n_per_s * vnnr * rsqinv;
+        let ccel = self.normal.kn_n_m * (radsum - r) * rinv - damp;
+        let wr = wsum * rinv;
+        let vtr = vt + del.cross(wr);
+        let fs = self.tangential.force(
+            &mut state.shear,
+            vtr,
+            del,
+            rsqinv,
+            meff,
+            (ccel * r).abs(),
+            dt,
+        );
+        let fn_net = ccel * r - fcoh;
+        let f = del * (ccel - fcoh * rinv) + fs;
+        let tor = del.cross(fs) * rinv;
+        ContactOut {
+            f,
+            tor,
+            fn_net,
+            kind: if fn_net < 0.0 {
+                ContactKind::Tension
+            } else {
+                ContactKind::Compression
+            },
+        }
+    }
+
+    /// Elastic energy stored in a contact (normal spring ½ k_n δ² plus shear spring).
+    pub fn elastic_energy(&self, overlap_m: f64, state: &ContactState) -> f64 {
+        if overlap_m <= 0.0 {
+            return 0.0;
+        }
+        0.5 * self.normal.kn_n_m * overlap_m * overlap_m + self.tangential.energy(state.shear)
+    }
+
+    /// Collision time of the damped linear oscillator for effective mass `meff`:
+    /// t_c = π/ω_d, ω_d = √(k_n/m_eff − γ_n²/4). Also accounts for the tangential oscillator
+    /// (effective tangential mass 2/7 m_eff for solid spheres). Returns the shortest.
+    pub fn collision_time_s(&self, meff: f64) -> f64 {
+        let w0sq = self.normal.kn_n_m / meff;
+        let wd_sq = w0sq - 0.25 * self.normal.gamma_n_per_s.powi(2);
+        let wn = if wd_sq > 0.0 {
+            wd_sq.sqrt()
+        } else {
+            w0sq.sqrt()
+        };
+        let kt = self.tangential.stiffness();
+        let wt = (kt / (2.0 / 7.0 * meff)).sqrt();
+        std::f64::consts::PI / wn.max(wt)
+    }
+}

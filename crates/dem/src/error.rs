@@ -1,0 +1,85 @@
+//! Typed errors: every message names the offending parameter (or step/body/quantity) and what is allowed.
+
+use thiserror::Error;
+
+/// Everything that can go wrong building or running a DEM simulation.
+#[derive(Debug, Error)]
+pub enum DemError {
+    /// A configuration value outside its physical range.
+    #[error("invalid parameter `{name}` = {value}: {allowed}")]
+    InvalidParameter {
+        /// Parameter (scene key) name.
+        name: String,
+        /// Offending value, formatted.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// The configured time step exceeds the limit derived from the stiffest contact.
+    #[error("time step dt = {dt_s:e} s exceeds the limit {limit_s:e} s (t_c = {t_c_s:e} s of the stiffest contact / {min_steps} steps per contact)")]
+    TimeStepTooLarge {
+        /// Requested dt.
+        dt_s: f64,
+        /// Largest accepted dt.
+        limit_s: f64,
+        /// Contact duration of the stiffest/lightest pair.
+        t_c_s: f64,
+        /// Minimum number of steps per contact enforced.
+        min_steps: f64,
+    },
+    /// A NaN or infinity appeared in the state.
+    #[error("non-finite {quantity} of body {body} at step {step}")]
+    NonFinite {
+        /// Step index at which it was detected.
+        step: u64,
+        /// Body index (original id order).
+        body: usize,
+        /// Which quantity (position, velocity, angular velocity, force, torque).
+        quantity: &'static str,
+    },
+    /// Scene file problems (parse errors, unknown keys, bad values).
+    #[error("scene error in `{key}`: {message}")]
+    Scene {
+        /// Dotted key path.
+        key: String,
+        /// Explanation incl. what is allowed.
+        message: String,
+    },
+    /// I/O error with the path involved.
+    #[error("I/O error on {path}: {source}")]
+    Io {
+        /// Path being read/written.
+        path: String,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A malformed LAMMPS data file.
+    #[error("LAMMPS data file {path}, line {line}: {message}")]
+    LammpsData {
+        /// File path.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Crate result alias.
+pub type Result<T> = std::result::Result<T, DemError>;
+
+pub(crate) fn invalid(name: &str, value: impl std::fmt::Display, allowed: &str) -> DemError {
+    DemError::InvalidParameter {
+        name: name.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+pub(crate) fn io_err(path: &std::path::Path, source: std::io::Error) -> DemError {
+    DemError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}

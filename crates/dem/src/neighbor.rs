@@ -1,0 +1,327 @@
+//! Half Verlet neighbour list built from a spatial-hash cell grid.
+//!
+//! * The hash table has a power-of-two size ≥ 2N, so memory is O(N) however far bodies fly.
+//! * Bodies much larger than the typical one (radius > 3 × median, e.g. metre boulders among
+//!   centimetre grains) are kept out of the grid and tested against every body directly; the
+//!   cell size is set by the largest *small* body.
+//! * The list is rebuilt when some body moved more than skin/2 since the last build; shear history
+//!   is carried over pair by pair. Pairs are stored sorted by (i, j), i < j, so everything built
+//!   from the list is independent of the thread count.
+
+use crate::contact::ContactState;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Periodic box for contacts only (per axis). Positions are never wrapped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodicBox {
+    /// Lower corner \[m\].
+    pub lo: DVec3,
+    /// Upper corner \[m\].
+    pub hi: DVec3,
+    /// Which axes are periodic.
+    pub periodic: [bool; 3],
+}
+
+impl PeriodicBox {
+    /// Box lengths.
+    pub fn len(&self) -> DVec3 {
+        self.hi - self.lo
+    }
+
+    /// Minimum-image separation vector.
+    #[inline(always)]
+    pub fn min_image(&self, mut d: DVec3) -> DVec3 {
+        let l = self.len();
+        for k in 0..3 {
+            if self.periodic[k] {
+                let lk = l[k];
+                d[k] -= lk * (d[k] / lk).round();
+            }
+        }
+        d
+    }
+}
+
+/// Minimum image if a box is present.
+#[inline(always)]
+pub fn separation(pbc: Option<&PeriodicBox>, xi: DVec3, xj: DVec3) -> DVec3 {
+    match pbc {
+        Some(b) => b.min_image(xi - xj),
+        None => xi - xj,
+    }
+}
+
+/// Half neighbour list with CSR views by first body and by incident body.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    /// First body of each pair (i < j).
+    pub pi: Vec<u32>,
+    /// Second body of each pair.
+    pub pj: Vec<u32>,
+    /// Contact history per pair.
+    pub state: Vec<ContactState>,
+    /// CSR by first body: pairs of body i are `row_start[i]..row_start[i+1]`.
+    pub row_start: Vec<u32>,
+    /// CSR of incident pairs: entries `inc_start[b]..inc_start[b+1]` of `inc`, each
+    /// `(pair << 1) | side` (side 0: b is i, 1: b is j), in increasing pair order.
+    pub inc_start: Vec<u32>,
+    /// See `inc_start`.
+    pub inc: Vec<u32>,
+    /// Positions at the last build.
+    pub ref_pos: Vec<DVec3>,
+    /// Skin distance \[m\].
+    pub skin_m: f64,
+    /// Number of builds so far.
+    pub builds: u64,
+}
+
+const HASH_X: i64 = 73_856_093;
+const HASH_Y: i64 = 19_349_663;
+const HASH_Z: i64 = 83_492_791;
+
+impl NeighborList {
+    /// Empty list with a given skin.
+    pub fn new(skin_m: f64) -> Self {
+        Self {
+            skin_m,
+            ..Default::default()
+        }
+    }
+
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.pi.len()
+    }
+
+    /// True if no pairs.
+    pub fn is_empty(&self) -> bool {
+        self.pi.is_empty()
+    }
+
+    /// Whether any body moved more than skin/2 since the last build (exact max: deterministic).
+    pub fn needs_rebuild(&self, pos: &[DVec3]) -> bool {
+        if self.ref_pos.len() != pos.len() {
+            return true;
+        }
+        let lim = 0.25 * self.skin_m * self.skin_m;
+        pos.par_iter()
+            .with_min_len(4096)
+            .zip(self.ref_pos.par_iter())
+            .any(|(a, b)| (*a - *b).length_squared() > lim)
+    }
+
+    /// Rebuild the list: pairs with centre distance < r_i + r_j + extra + skin.
+    /// `extra` is the cohesion range.
+    pub fn build(
+        &mut self,
+        pos: &[DVec3],
+        radius: &[f64],
+        fixed: &[bool],
+        extra: f64,
+        pbc: Option<&PeriodicBox>,
+    ) {
+        let n = pos.len();
+        let skin = self.skin_m;
+        // Split into grid bodies and "big" bodies.
+        let mut sorted: Vec<f64> = radius.to_vec();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let median = if n > 0 { sorted[n / 2] } else { 0.0 };
+        let big: Vec<bool> = radius.iter().map(|&r| r > 3.0 * median).collect();
+        let r_small_max = radius
+            .iter()
+            .zip(&big)
+            .filter(|(_, b)| !**b)
+            .map(|(r, _)| *r)
+            .fold(0.0f64, f64::max);
+        let mut cell = (2.0 * r_small_max + extra + skin).max(1e-12);
+        let mut ncell = [i64::MAX; 3];
+        if let Some(b) = pbc {
+            let l = b.len();
+            for k in 0..3 {
+                if b.periodic[k] {
+                    ncell[k] = ((l[k] / cell).floor() as i64).max(1);
+                }
+            }
+            // Use one cubic cell size; if periodic, make it at least L/ncell on every periodic axis.
+            for k in 0..3 {
+                if b.periodic[k] {
+                    cell = cell.max(l[k] / ncell[k] as f64);
+                }
+            }
+            for k in 0..3 {
+                if b.periodic[k] {
+                    ncell[k] = ((l[k] / cell).floor() as i64).max(1);
+                }
+            }
+        }
+        let origin = pbc.map(|b| b.lo).unwrap_or(DVec3::ZERO);
+        let inv_cell = 1.0 / cell;
+        let cell_of = |x: DVec3| -> [i64; 3] {
+            let mut c = [0i64; 3];
+            for k in 0..3 {
+                let mut v = ((x[k] - origin[k]) * inv_cell).floor();
+                if !v.is_finite() {
+                    v = 0.0;
+                }
+                let mut ck = v.clamp(-1e15, 1e15) as i64;
+                if ncell[k] != i64::MAX {
+                    ck = ck.rem_euclid(ncell[k]);
+                }
+                c[k] = ck;
+            }
+            c
+        };
+        let table = (2 * n).next_power_of_two().max(16);
+        let mask = table as i64 - 1;
+        let hash = |c: [i64; 3]| -> usize {
+            ((c[0].wrapping_mul(HASH_X) ^ c[1].wrapping_mul(HASH_Y) ^ c[2].wrapping_mul(HASH_Z))
+                & mask) as usize
+        };
+        let cells: Vec<[i64; 3]> = pos.par_iter().map(|&x| cell_of(x)).collect();
+        // Counting sort of grid bodies into buckets.
+        let mut bstart = vec![0u32; table + 1];
+        for i in 0..n {
+            if !big[i] {
+                bstart[hash(cells[i]) + 1] += 1;
+            }
+        }
+        for b in 0..table {
+            bstart[b + 1] += bstart[b];
+        }
+        let mut fill = bstart.clone();
+        let mut bucket = vec![0u32; bstart[table] as usize];
+        for i in 0..n {
+            if !big[i] {
+                let h = hash(cells[i]);
+                bucket[fill[h] as usize] = i as u32;
+                fill[h] += 1;
+            }
+        }
+        let cut_extra = extra + skin;
+        let wrap = |c: i64, k: usize| {
+            if ncell[k] != i64::MAX {
+                c.rem_euclid(ncell[k])
+            } else {
+                c
+            }
+        };
+        let rows: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let mut row = Vec::new();
+                if big[i] {
+                    for j in 0..n {
+                        if j == i || (big[j] && j < i) || (fixed[i] && fixed[j]) {
+                            continue;
+                        }
+                        let rc = radius[i] + radius[j] + cut_extra;
+                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                            row.push(j as u32);
+                        }
+                    }
+                    return row;
+                }
+                let c = cells[i];
+                let mut hs = [0usize; 27];
+                let mut m = 0;
+                for dx in -1..=1 {
+                    for dy in -1..=1 {
+                        for dz in -1..=1 {
+                            hs[m] =
+                                hash([wrap(c[0] + dx, 0), wrap(c[1] + dy, 1), wrap(c[2] + dz, 2)]);
+                            m += 1;
+                        }
+                    }
+                }
+                hs.sort_unstable();
+                let mut prev = usize::MAX;
+                for &h in &hs {
+                    if h == prev {
+                        continue;
+                    }
+                    prev = h;
+                    for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
+                        let j = j as usize;
+                        if j <= i || (fixed[i] && fixed[j]) {
+                            continue;
+                        }
+                        let rc = radius[i] + radius[j] + cut_extra;
+                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                            row.push(j as u32);
+                        }
+                    }
+                }
+                row
+            })
+            .collect();
+        // Assemble (i<j) pairs; big rows may contain j < i (small j) -> swap.
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(rows.iter().map(|r| r.len()).sum());
+        for (i, row) in rows.iter().enumerate() {
+            for &j in row {
+                let (a, b) = if (i as u32) < j {
+                    (i as u32, j)
+                } else {
+                    (j, i as u32)
+                };
+                pairs.push((a, b));
+            }
+        }
+        pairs.par_sort_unstable();
+        pairs.dedup();
+        // Carry history over from the old list.
+        let old_pj = std::mem::take(&mut self.pj);
+        let old_state = std::mem::take(&mut self.state);
+        let old_row = std::mem::take(&mut self.row_start);
+        let state: Vec<ContactState> = pairs
+            .par_iter()
+            .map(|&(i, j)| {
+                let i = i as usize;
+                if i + 1 >= old_row.len() {
+                    return ContactState::default();
+                }
+                let (s, e) = (old_row[i] as usize, old_row[i + 1] as usize);
+                match old_pj[s..e].binary_search(&j) {
+                    Ok(k) => old_state[s + k],
+                    Err(_) => ContactState::default(),
+                }
+            })
+            .collect();
+        self.pi = pairs.iter().map(|p| p.0).collect();
+        self.pj = pairs.iter().map(|p| p.1).collect();
+        self.state = state;
+        // CSR by first body.
+        let mut row_start = vec![0u32; n + 1];
+        for &i in &self.pi {
+            row_start[i as usize + 1] += 1;
+        }
+        for i in 0..n {
+            row_start[i + 1] += row_start[i];
+        }
+        self.row_start = row_start;
+        // Incident CSR.
+        let mut inc_start = vec![0u32; n + 1];
+        for p in 0..self.pi.len() {
+            inc_start[self.pi[p] as usize + 1] += 1;
+            inc_start[self.pj[p] as usize + 1] += 1;
+        }
+        for i in 0..n {
+            inc_start[i + 1] += inc_start[i];
+        }
+        let mut fillp = inc_start.clone();
+        let mut inc = vec![0u32; 2 * self.pi.len()];
+        for p in 0..self.pi.len() {
+            let (i, j) = (self.pi[p] as usize, self.pj[p] as usize);
+            inc[fillp[i] as usize] = (p as u32) << 1;
+            fillp[i] += 1;
+            inc[fillp[j] as usize] = ((p as u32) << 1) | 1;
+            fillp[j] += 1;
+        }
+        self.inc_start = inc_start;
+        self.inc = inc;
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(pos);
+        self.builds += 1;
+    }
+}

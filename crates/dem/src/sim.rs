@@ -1,0 +1,665 @@
+//! The time stepper. [`step`] takes every data set explicitly (bodies, contact law, walls, terms,
+//! boundary, workspace), like rapier's `PhysicsPipeline::step`; [`Simulation`] is a thin owner of
+//! those pieces for convenience.
+//!
+//! Determinism: pair forces are computed in parallel into a pair-indexed buffer, then summed per
+//! body in the fixed order of the incident-pair CSR; reductions are serial or exact (max / any),
+//! so results are bitwise identical for any rayon thread count.
+
+use crate::bodies::{Bodies, Constraint};
+use crate::contact::{
+    CohesionModel, ContactKind, ContactLaw, ContactOut, ContactState, NoCohesion, TangentialModel,
+};
+use crate::error::{invalid, DemError, Result};
+use crate::gravity::GravityTerm;
+use crate::neighbor::{separation, NeighborList, PeriodicBox};
+use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp};
+use crate::walls::Wall;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Minimum steps per contact duration accepted for a configured dt. Velocity Verlet is linearly
+/// stable up to ω dt = 2 (t_c/dt ≈ 1.6), but below ~10 steps per contact the collision is not
+/// resolved (restitution and friction become dt artefacts), so we refuse earlier.
+pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
+
+/// Default safety factor N_safety in dt = t_c / N_safety (LAMMPS bench: t_c/58).
+pub const DEFAULT_STEPS_PER_CONTACT: f64 = 50.0;
+
+/// Body-force terms, an explicit list.
+#[derive(Debug, Clone, Default)]
+pub struct BodyTerms {
+    /// Uniform acceleration field g \[m/s²\] (the pond's 1 milli-g), F = m g.
+    pub uniform_g: Option<DVec3>,
+    /// Central harmonic pulls (LAMMPS `wall/region harmonic` stand-in for gravity).
+    pub harmonic: Vec<CentralHarmonic>,
+    /// Self-gravity.
+    pub gravity: Option<GravityTerm>,
+    /// Scheduled external forces.
+    pub loads: Vec<ExternalLoad>,
+    /// Scheduled impulsive spin-ups.
+    pub spin_ups: Vec<SpinUp>,
+}
+
+/// Contact counts of the last force evaluation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactCounts {
+    /// Body–body contacts in compression.
+    pub compression: usize,
+    /// Body–body contacts in tension.
+    pub tension: usize,
+    /// Body–wall contacts (any sign).
+    pub wall: usize,
+}
+
+/// Scratch buffers reused every step (no allocation per step).
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    /// Neighbour list with contact histories.
+    pub nlist: NeighborList,
+    /// Per-pair output of the last force evaluation.
+    pub pair_out: Vec<ContactOut>,
+    /// Per (body, wall) history, body-major.
+    pub wall_state: Vec<ContactState>,
+    /// Per (body, wall) kind of the last evaluation.
+    pub wall_kind: Vec<ContactKind>,
+    /// Gravity accelerations (refreshed every k steps).
+    pub grav_acc: Vec<DVec3>,
+    /// Steps since the gravity accelerations were refreshed.
+    pub grav_age: u64,
+    fixed: Vec<bool>,
+    spin_done: Vec<u32>,
+}
+
+/// Time-step information for a body set and contact law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeStepInfo {
+    /// Collision time of the stiffest (lightest) pair \[s\].
+    pub t_c_s: f64,
+    /// Recommended dt = t_c / N_safety \[s\].
+    pub dt_recommended_s: f64,
+    /// Largest accepted dt = t_c / MIN_STEPS_PER_CONTACT \[s\].
+    pub dt_limit_s: f64,
+}
+
+/// Compute the time-step limits from the lightest pair (smallest effective mass m1 m2/(m1+m2)
+/// of the two lightest movable bodies; a lone body against a wall has m_eff = m).
+pub fn time_step_info<T: TangentialModel, C: CohesionModel>(
+    bodies: &Bodies,
+    law: &ContactLaw<T, C>,
+    steps_per_contact: f64,
+) -> TimeStepInfo {
+    let mut m: Vec<f64> = (0..bodies.len())
+        .filter(|&i| bodies.inv_mass[i] > 0.0)
+        .map(|i| bodies.mass[i])
+        .collect();
+    m.sort_by(|a, b| a.total_cmp(b));
+    let meff = match m.len() {
+        0 => f64::INFINITY,
+        1 => m[0],
+        _ => m[0] * m[1] / (m[0] + m[1]),
+    };
+    let t_c = law.collision_time_s(meff);
+    TimeStepInfo {
+        t_c_s: t_c,
+        dt_recommended_s: t_c / steps_per_contact,
+        dt_limit_s: t_c / MIN_STEPS_PER_CONTACT,
+    }
+}
+
+/// Borrowed view of everything a step needs besides the bodies.
+#[derive(Debug, Clone, Copy)]
+pub struct World<'a, T: TangentialModel, C: CohesionModel> {
+    /// Contact law for body–body contacts.
+    pub law: &'a ContactLaw<T, C>,
+    /// Walls.
+    pub walls: &'a [Wall],
+    /// Body-force terms.
+    pub terms: &'a BodyTerms,
+    /// Periodic box (contacts only).
+    pub pbc: Option<&'a PeriodicBox>,
+}
+
+/// Prepare the workspace (neighbour list, wall histories) and compute the initial forces.
+pub fn setup<T: TangentialModel, C: CohesionModel>(
+    bodies: &mut Bodies,
+    world: World<'_, T, C>,
+    ws: &mut Workspace,
+    skin_m: f64,
+    time_s: f64,
+) {
+    let n = bodies.len();
+    ws.nlist = NeighborList::new(skin_m);
+    ws.fixed = bodies
+        .constraint
+        .iter()
+        .map(|c| matches!(c, Constraint::Fixed))
+        .collect();
+    // One dummy slot per body when there are no walls keeps the per-body chunking uniform.
+    let nw = world.walls.len().max(1);
+    ws.wall_state = vec![ContactState::default(); n * nw];
+    ws.wall_kind = vec![ContactKind::None; n * nw];
+    ws.grav_acc = vec![DVec3::ZERO; n];
+    ws.grav_age = u64::MAX;
+    ws.spin_done = vec![0; world.terms.spin_ups.len()];
+    ws.nlist.build(
+        &bodies.pos,
+        &bodies.radius,
+        &ws.fixed,
+        world.law.range_m(),
+        world.pbc,
+    );
+    compute_forces(bodies, world, ws, 0.0, time_s);
+}
+
+/// Compute all forces and torques into `bodies.force/torque` for the current positions.
+/// `dt` is the shear-history increment (0 at setup, as LAMMPS `shearupdate = 0` during setup).
+pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
+    bodies: &mut Bodies,
+    world: World<'_, T, C>,
+    ws: &mut Workspace,
+    dt: f64,
+    time_s: f64,
+) {
+    let n = bodies.len();
+    let law = world.law;
+    let pbc = world.pbc;
+    // Self-gravity (refreshed every k steps).
+    if let Some(g) = &world.terms.gravity {
+        if ws.grav_age >= g.refresh_every as u64 {
+            g.accelerations(bodies, &mut ws.grav_acc);
+            ws.grav_age = 0;
+        }
+        ws.grav_age += 1;
+    }
+    // 1. Pair forces into the pair-indexed buffer.
+    let np = ws.nlist.len();
+    ws.pair_out.resize(np, ContactOut::default());
+    {
+        let pos = &bodies.pos;
+        let vel = &bodies.vel;
+        let omega = &bodies.omega;
+        let rad = &bodies.radius;
+        let im = &bodies.inv_mass;
+        let (pi, pj) = (&ws.nlist.pi, &ws.nlist.pj);
+        ws.pair_out
+            .par_iter_mut()
+            .with_min_len(1024)
+            .zip(ws.nlist.state.par_iter_mut())
+            .enumerate()
+            .for_each(|(p, (out, st))| {
+                let i = pi[p] as usize;
+                let j = pj[p] as usize;
+                let del = separation(pbc, pos[i], pos[j]);
+                let (ri, rj) = (rad[i], rad[j]);
+                let meff = 1.0 / (im[i] + im[j]);
+                *out = law.evaluate(
+                    del,
+                    ri + rj,
+                    vel[i] - vel[j],
+                    omega[i] * ri + omega[j] * rj,
+                    meff,
+                    ri * rj / (ri + rj),
+                    st,
+                    dt,
+                );
+            });
+    }
+    // 2. Per-body accumulation in CSR order, plus walls and body-force terms.
+    let nw = world.walls.len();
+    let law_nc = ContactLaw {
+        normal: law.normal,
+        tangential: law.tangential,
+        cohesion: NoCohesion,
+    };
+    let terms = world.terms;
+    let walls = world.walls;
+    let pair_out = &ws.pair_out;
+    let inc_start = &ws.nlist.inc_start;
+    let inc = &ws.nlist.inc;
+    let grav = &ws.grav_acc;
+    let has_grav = terms.gravity.is_some();
+    let pos = &bodies.pos;
+    let vel = &bodies.vel;
+    let omega = &bodies.omega;
+    let rad = &bodies.radius;
+    let mass = &bodies.mass;
+    let chunk = nw.max(1);
+    bodies
+        .force
+        .par_iter_mut()
+        .with_min_len(512)
+        .zip(bodies.torque.par_iter_mut())
+        .zip(ws.wall_state.par_chunks_mut(chunk))
+        .zip(ws.wall_kind.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(b, (((f, t), wst), wk))| {
+            let mut fb = DVec3::ZERO;
+            let mut tb = DVec3::ZERO;
+            let rb = rad[b];
+            for &e in &inc[inc_start[b] as usize..inc_start[b + 1] as usize] {
+                let o = &pair_out[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    fb += o.f;
+                } else {
+                    fb -= o.f;
+                }
+                tb -= o.tor * rb;
+            }
+            for (w, wall) in walls.iter().enumerate() {
+                let extra = if wall.cohesive { law.range_m() } else { 0.0 };
+                let out = match wall.shape.contact(pos[b], rb, extra) {
+                    Some(g) => {
+                        if wall.cohesive {
+                            law.evaluate(
+                                g.del,
+                                rb,
+                                vel[b],
+                                omega[b] * rb,
+                                mass[b],
+                                g.r_eff_m,
+                                &mut wst[w],
+                                dt,
+                            )
+                        } else {
+                            law_nc.evaluate(
+                                g.del,
+                                rb,
+                                vel[b],
+                                omega[b] * rb,
+                                mass[b],
+                                g.r_eff_m,
+                                &mut wst[w],
+                                dt,
+                            )
+                        }
+                    }
+                    None => {
+                        wst[w] = ContactState::default();
+                        ContactOut::default()
+                    }
+                };
+                wk[w] = out.kind;
+                fb += out.f;
+                tb -= out.tor * rb;
+            }
+            if let Some(g) = terms.uniform_g {
+                fb += g * mass[b];
+            }
+            for h in &terms.harmonic {
+                fb += h.force(pos[b]);
+            }
+            if has_grav {
+                fb += grav[b] * mass[b];
+            }
+            *f = fb;
+            *t = tb;
+        });
+    // 3. Scheduled loads (few bodies; serial).
+    for load in &terms.loads {
+        let mag = load.schedule.value(time_s - load.t0_s);
+        if mag != 0.0 {
+            for (k, &b) in load.bodies.iter().enumerate() {
+                bodies.force[b] += load.directions[k] * mag;
+            }
+        }
+    }
+}
+
+/// Velocity-Verlet half kick + drift (LAMMPS `fix nve/sphere` initial_integrate), honouring
+/// constraints: an axis-constrained body only sees the axial force component.
+fn initial_integrate(bodies: &mut Bodies, dt: f64) {
+    let dtf = 0.5 * dt;
+    let (force, torque, im, ii, cons) = (
+        &bodies.force,
+        &bodies.torque,
+        &bodies.inv_mass,
+        &bodies.inv_inertia,
+        &bodies.constraint,
+    );
+    bodies
+        .pos
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(bodies.vel.par_iter_mut())
+        .zip(bodies.omega.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, ((x, v), w))| {
+            let f = match cons[i] {
+                Constraint::Axis(a) => a * force[i].dot(a),
+                _ => force[i],
+            };
+            *v += f * (dtf * im[i]);
+            *x += *v * dt;
+            *w += torque[i] * (dtf * ii[i]);
+        });
+}
+
+/// Second half kick (LAMMPS `fix nve/sphere` final_integrate); returns true if every updated
+/// quantity is finite.
+fn final_integrate(bodies: &mut Bodies, dt: f64) -> bool {
+    let dtf = 0.5 * dt;
+    let (force, torque, im, ii, cons, pos) = (
+        &bodies.force,
+        &bodies.torque,
+        &bodies.inv_mass,
+        &bodies.inv_inertia,
+        &bodies.constraint,
+        &bodies.pos,
+    );
+    bodies
+        .vel
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(bodies.omega.par_iter_mut())
+        .enumerate()
+        .map(|(i, (v, w))| {
+            let f = match cons[i] {
+                Constraint::Axis(a) => a * force[i].dot(a),
+                _ => force[i],
+            };
+            *v += f * (dtf * im[i]);
+            *w += torque[i] * (dtf * ii[i]);
+            let s = pos[i].element_sum()
+                + v.element_sum()
+                + w.element_sum()
+                + force[i].element_sum()
+                + torque[i].element_sum();
+            s.is_finite()
+        })
+        .reduce(|| true, |a, b| a && b)
+}
+
+fn find_non_finite(bodies: &Bodies, step: u64) -> DemError {
+    for i in 0..bodies.len() {
+        let checks: [(&'static str, DVec3); 5] = [
+            ("position", bodies.pos[i]),
+            ("velocity", bodies.vel[i]),
+            ("angular velocity", bodies.omega[i]),
+            ("force", bodies.force[i]),
+            ("torque", bodies.torque[i]),
+        ];
+        for (q, v) in checks {
+            if !v.is_finite() {
+                return DemError::NonFinite {
+                    step,
+                    body: i,
+                    quantity: q,
+                };
+            }
+        }
+    }
+    DemError::NonFinite {
+        step,
+        body: usize::MAX,
+        quantity: "sum overflow",
+    }
+}
+
+/// Apply due impulsive spin-ups: Δv = Δω × (x − x_com) for every movable body.
+fn apply_spin_ups(bodies: &mut Bodies, terms: &BodyTerms, ws: &mut Workspace, time_s: f64) {
+    for (k, s) in terms.spin_ups.iter().enumerate() {
+        while ws.spin_done[k] < s.count
+            && time_s + 1e-12 >= s.t0_s + ws.spin_done[k] as f64 * s.interval_s
+        {
+            let (_, com) = bodies.centre_of_mass();
+            for i in 0..bodies.len() {
+                if bodies.inv_mass[i] > 0.0 {
+                    let dv = s.delta_omega.cross(bodies.pos[i] - com);
+                    bodies.vel[i] += match bodies.constraint[i] {
+                        Constraint::Axis(a) => a * dv.dot(a),
+                        _ => dv,
+                    };
+                }
+            }
+            ws.spin_done[k] += 1;
+        }
+    }
+}
+
+/// Advance one velocity-Verlet step of length `dt`. `step_index` is used in error messages.
+pub fn step<T: TangentialModel, C: CohesionModel>(
+    bodies: &mut Bodies,
+    world: World<'_, T, C>,
+    ws: &mut Workspace,
+    dt: f64,
+    time_s: f64,
+    step_index: u64,
+) -> Result<()> {
+    if !world.terms.spin_ups.is_empty() {
+        apply_spin_ups(bodies, world.terms, ws, time_s);
+    }
+    initial_integrate(bodies, dt);
+    if ws.nlist.needs_rebuild(&bodies.pos) {
+        ws.nlist.build(
+            &bodies.pos,
+            &bodies.radius,
+            &ws.fixed,
+            world.law.range_m(),
+            world.pbc,
+        );
+    }
+    compute_forces(bodies, world, ws, dt, time_s + dt);
+    if !final_integrate(bodies, dt) {
+        return Err(find_non_finite(bodies, step_index));
+    }
+    Ok(())
+}
+
+/// Owner of a complete simulation state.
+#[derive(Debug, Clone)]
+pub struct Simulation<T: TangentialModel, C: CohesionModel> {
+    /// Bodies.
+    pub bodies: Bodies,
+    /// Contact law.
+    pub law: ContactLaw<T, C>,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Body-force terms.
+    pub terms: BodyTerms,
+    /// Periodic box (contacts only).
+    pub pbc: Option<PeriodicBox>,
+    /// Time step \[s\].
+    pub dt_s: f64,
+    /// Simulation time \[s\].
+    pub time_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Scratch.
+    pub ws: Workspace,
+}
+
+impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
+    /// Build a simulation; validates dt against the contact-time limit and the box against the
+    /// neighbour cutoff, then computes the initial forces. `dt_s = None` uses t_c / 50.
+    pub fn new(
+        bodies: Bodies,
+        law: ContactLaw<T, C>,
+        walls: Vec<Wall>,
+        terms: BodyTerms,
+        pbc: Option<PeriodicBox>,
+        dt_s: Option<f64>,
+        skin_m: f64,
+    ) -> Result<Self> {
+        if law.normal.kn_n_m <= 0.0 || !law.normal.kn_n_m.is_finite() {
+            return Err(invalid(
+                "kn_n_m",
+                law.normal.kn_n_m,
+                "must be finite and > 0",
+            ));
+        }
+        if law.normal.gamma_n_per_s < 0.0 {
+            return Err(invalid(
+                "gamma_n_per_s",
+                law.normal.gamma_n_per_s,
+                "must be >= 0",
+            ));
+        }
+        if !(skin_m >= 0.0) {
+            return Err(invalid("skin_m", skin_m, "must be >= 0"));
+        }
+        let info = time_step_info(&bodies, &law, DEFAULT_STEPS_PER_CONTACT);
+        let dt = dt_s.unwrap_or(info.dt_recommended_s);
+        if !(dt > 0.0) || !dt.is_finite() {
+            return Err(invalid("dt_s", dt, "must be finite and > 0"));
+        }
+        if dt > info.dt_limit_s {
+            return Err(DemError::TimeStepTooLarge {
+                dt_s: dt,
+                limit_s: info.dt_limit_s,
+                t_c_s: info.t_c_s,
+                min_steps: MIN_STEPS_PER_CONTACT,
+            });
+        }
+        if let Some(b) = &pbc {
+            let rmax = bodies.radius.iter().cloned().fold(0.0, f64::max);
+            let cut = 2.0 * rmax + law.range_m() + skin_m;
+            let l = b.len();
+            for k in 0..3 {
+                if b.periodic[k] && l[k] < 2.0 * cut {
+                    return Err(invalid(
+                        "periodic box length",
+                        l[k],
+                        &format!(
+                            "must be >= 2 x neighbour cutoff = {:e} m on periodic axes",
+                            2.0 * cut
+                        ),
+                    ));
+                }
+            }
+        }
+        let mut s = Self {
+            bodies,
+            law,
+            walls,
+            terms,
+            pbc,
+            dt_s: dt,
+            time_s: 0.0,
+            steps: 0,
+            ws: Workspace::default(),
+        };
+        let world = World {
+            law: &s.law,
+            walls: &s.walls,
+            terms: &s.terms,
+            pbc: s.pbc.as_ref(),
+        };
+        setup(&mut s.bodies, world, &mut s.ws, skin_m, 0.0);
+        Ok(s)
+    }
+
+    /// Recompute forces after the caller changed bodies or terms (rebuilds the list).
+    pub fn refresh(&mut self) {
+        self.ws.fixed = self
+            .bodies
+            .constraint
+            .iter()
+            .map(|c| matches!(c, Constraint::Fixed))
+            .collect();
+        self.ws.spin_done.resize(self.terms.spin_ups.len(), 0);
+        self.ws.grav_age = u64::MAX;
+        let world = World {
+            law: &self.law,
+            walls: &self.walls,
+            terms: &self.terms,
+            pbc: self.pbc.as_ref(),
+        };
+        self.ws.nlist.build(
+            &self.bodies.pos,
+            &self.bodies.radius,
+            &self.ws.fixed,
+            self.law.range_m(),
+            world.pbc,
+        );
+        compute_forces(&mut self.bodies, world, &mut self.ws, 0.0, self.time_s);
+    }
+
+    /// Advance `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            let world = World {
+                law: &self.law,
+                walls: &self.walls,
+                terms: &self.terms,
+                pbc: self.pbc.as_ref(),
+            };
+            step(
+                &mut self.bodies,
+                world,
+                &mut self.ws,
+                self.dt_s,
+                self.time_s,
+                self.steps,
+            )?;
+            self.steps += 1;
+            self.time_s = self.steps as f64 * self.dt_s;
+        }
+        Ok(())
+    }
+
+    /// Contact counts of the last force evaluation.
+    pub fn contact_counts(&self) -> ContactCounts {
+        let mut c = ContactCounts::default();
+        for o in &self.ws.pair_out {
+            match o.kind {
+                ContactKind::Compression => c.compression += 1,
+                ContactKind::Tension => c.tension += 1,
+                ContactKind::None => {}
+            }
+        }
+        c.wall = self
+            .ws
+            .wall_kind
+            .iter()
+            .filter(|k| **k != ContactKind::None)
+            .count();
+        c
+    }
+
+    /// Kinetic energy (translational + rotational) \[J\].
+    pub fn kinetic_energy(&self) -> f64 {
+        self.bodies.kinetic_energy()
+    }
+
+    /// Elastic energy stored in body–body and body–wall springs \[J\] (fixed order).
+    pub fn elastic_energy(&self) -> f64 {
+        let b = &self.bodies;
+        let nl = &self.ws.nlist;
+        let mut e = 0.0;
+        for p in 0..nl.len() {
+            let (i, j) = (nl.pi[p] as usize, nl.pj[p] as usize);
+            let d = separation(self.pbc.as_ref(), b.pos[i], b.pos[j]).length();
+            e += self
+                .law
+                .elastic_energy(b.radius[i] + b.radius[j] - d, &nl.state[p]);
+        }
+        let nw = self.walls.len().max(1);
+        for i in 0..b.len() {
+            for (w, wall) in self.walls.iter().enumerate() {
+                if let Some(g) = wall.shape.contact(b.pos[i], b.radius[i], 0.0) {
+                    e += self.law.elastic_energy(
+                        b.radius[i] - g.del.length(),
+                        &self.ws.wall_state[i * nw + w],
+                    );
+                }
+            }
+        }
+        e
+    }
+
+    /// Potential energy of the uniform field and harmonic terms \[J\].
+    pub fn field_energy(&self) -> f64 {
+        let b = &self.bodies;
+        let mut e = 0.0;
+        for i in 0..b.len() {
+            if let Some(g) = self.terms.uniform_g {
+                e -= b.mass[i] * g.dot(b.pos[i]);
+            }
+            for h in &self.terms.harmonic {
+                e += h.energy(b.pos[i]);
+            }
+        }
+        e
+    }
+}

@@ -1,0 +1,121 @@
+//! Explicit body-force terms and time-scheduled loads.
+
+use glam::DVec3;
+
+/// LAMMPS `fix wall/region <sphere side in> harmonic ε 1.0 R_c`: E = ε (R_c − s)² for a body at
+/// distance s = R − ρ from the region surface, i.e. F = 2 ε (R_c − R + ρ) toward the centre
+/// (= 2 ε ρ for R_c = R, the benchmark's stand-in for self-gravity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CentralHarmonic {
+    /// Region centre \[m\].
+    pub centre: DVec3,
+    /// Region (sphere) radius R \[m\].
+    pub radius_m: f64,
+    /// Cutoff R_c \[m\] (the benchmark uses R_c = R).
+    pub cutoff_m: f64,
+    /// ε \[J/m²\].
+    pub epsilon_j_m2: f64,
+}
+
+impl CentralHarmonic {
+    /// Force on a body at `x`.
+    #[inline]
+    pub fn force(&self, x: DVec3) -> DVec3 {
+        let rel = x - self.centre;
+        let rho = rel.length();
+        let s = self.radius_m - rho;
+        if s <= 0.0 || s >= self.cutoff_m || rho == 0.0 {
+            return DVec3::ZERO;
+        }
+        -rel * (2.0 * self.epsilon_j_m2 * (self.cutoff_m - s) / rho)
+    }
+
+    /// Potential energy of a body at `x` \[J\].
+    pub fn energy(&self, x: DVec3) -> f64 {
+        let s = self.radius_m - (x - self.centre).length();
+        if s <= 0.0 || s >= self.cutoff_m {
+            return 0.0;
+        }
+        self.epsilon_j_m2 * (self.cutoff_m - s).powi(2)
+    }
+}
+
+/// Magnitude of a load as a function of time since the phase started.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Schedule {
+    /// value\[k\] for times\[k\] ≤ t < times\[k+1\]; 0 before times\[0\].
+    PiecewiseConstant {
+        /// Switch times \[s\], increasing.
+        times_s: Vec<f64>,
+        /// Values \[N\].
+        values: Vec<f64>,
+    },
+    /// 0 for t < start, then f0 · factor^⌊(t − start)/interval⌋ (the paper's pull protocol:
+    /// start 5 s, factor 1.1, interval 5 s; continues after breakage).
+    SteppedGeometric {
+        /// Delay before the first step \[s\].
+        start_s: f64,
+        /// First magnitude \[N\].
+        f0: f64,
+        /// Growth factor per step.
+        factor: f64,
+        /// Step length \[s\].
+        interval_s: f64,
+    },
+}
+
+impl Schedule {
+    /// Magnitude at time `t_s` (relative to the phase start).
+    pub fn value(&self, t_s: f64) -> f64 {
+        match self {
+            Schedule::PiecewiseConstant { times_s, values } => {
+                let k = times_s.partition_point(|&tk| tk <= t_s);
+                if k == 0 {
+                    0.0
+                } else {
+                    values[k - 1]
+                }
+            }
+            Schedule::SteppedGeometric {
+                start_s,
+                f0,
+                factor,
+                interval_s,
+            } => {
+                if t_s < *start_s {
+                    0.0
+                } else {
+                    let n = ((t_s - start_s) / interval_s).floor();
+                    f0 * factor.powf(n)
+                }
+            }
+        }
+    }
+}
+
+/// A scheduled external force: body `bodies[k]` receives `directions[k] · schedule(t − t0)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalLoad {
+    /// Body indices.
+    pub bodies: Vec<usize>,
+    /// Unit directions (one per body).
+    pub directions: Vec<DVec3>,
+    /// Magnitude schedule.
+    pub schedule: Schedule,
+    /// Time origin of the schedule \[s\] (simulation time).
+    pub t0_s: f64,
+}
+
+/// Impulsive spin-up about the centre of mass: Δv = Δω × (x − x_com) applied to every free body
+/// at times t0 + k·interval, k = 0..count.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpinUp {
+    /// Angular velocity increment per kick \[rad/s\].
+    pub delta_omega: DVec3,
+    /// Time of the first kick \[s\] (simulation time).
+    pub t0_s: f64,
+    /// Interval between kicks \[s\].
+    pub interval_s: f64,
+    /// Number of kicks.
+    pub count: u32,
+}

@@ -1,0 +1,121 @@
+//! Static walls as contact partners of infinite mass, evaluated with the same contact law as
+//! pairs (LAMMPS `fix wall/gran/region` hooke/history: m_eff = m_i, wall velocity 0).
+
+use glam::DVec3;
+
+/// Wall geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WallShape {
+    /// Infinite plane through `point`; `normal` (unit) points into the allowed half-space.
+    Plane {
+        /// A point on the plane \[m\].
+        point: DVec3,
+        /// Unit normal towards the particles.
+        normal: DVec3,
+    },
+    /// Spherical container: particles live inside.
+    SphereInside {
+        /// Centre \[m\].
+        centre: DVec3,
+        /// Radius \[m\].
+        radius_m: f64,
+    },
+    /// Fixed spherical obstacle (e.g. a boulder held in place): particles live outside.
+    SphereOutside {
+        /// Centre \[m\].
+        centre: DVec3,
+        /// Radius \[m\].
+        radius_m: f64,
+    },
+    /// Hemispherical bowl (the paper's regolith pond): the half of a spherical shell with
+    /// (x − c)·axis ≤ 0; `axis` (unit) points to the open side. Particles live inside; above the
+    /// rim plane the nearest shell point is on the rim circle.
+    Hemisphere {
+        /// Centre of the sphere \[m\].
+        centre: DVec3,
+        /// Radius \[m\].
+        radius_m: f64,
+        /// Unit axis towards the opening.
+        axis: DVec3,
+    },
+}
+
+/// A wall plus its per-wall options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    /// Geometry.
+    pub shape: WallShape,
+    /// Whether the cohesion slot acts between particles and this wall (LAMMPS bench: false).
+    pub cohesive: bool,
+}
+
+/// Geometry of a sphere–wall interaction.
+#[derive(Debug, Clone, Copy)]
+pub struct WallContactGeom {
+    /// x − (closest wall point) \[m\].
+    pub del: DVec3,
+    /// Derjaguin radius for cohesion \[m\].
+    pub r_eff_m: f64,
+}
+
+impl WallShape {
+    /// Closest-point geometry for a sphere of radius `r` at `x`, if the surface is within
+    /// `r + extra` (extra = cohesion range). None otherwise.
+    #[inline]
+    pub fn contact(&self, x: DVec3, r: f64, extra: f64) -> Option<WallContactGeom> {
+        let reach = r + extra;
+        match *self {
+            WallShape::Plane { point, normal } => {
+                let d = (x - point).dot(normal);
+                (d < reach).then(|| WallContactGeom {
+                    del: normal * d,
+                    r_eff_m: r,
+                })
+            }
+            WallShape::SphereInside { centre, radius_m } => {
+                let rel = x - centre;
+                let rho = rel.length();
+                let gap = radius_m - rho;
+                if gap >= reach || rho == 0.0 {
+                    return None;
+                }
+                Some(WallContactGeom {
+                    del: rel * ((rho - radius_m) / rho),
+                    r_eff_m: r * radius_m / (radius_m - r).max(r),
+                })
+            }
+            WallShape::SphereOutside { centre, radius_m } => {
+                let rel = x - centre;
+                let rho = rel.length();
+                let gap = rho - radius_m;
+                if gap >= reach || rho == 0.0 {
+                    return None;
+                }
+                Some(WallContactGeom {
+                    del: rel * ((rho - radius_m) / rho),
+                    r_eff_m: r * radius_m / (radius_m + r),
+                })
+            }
+            WallShape::Hemisphere {
+                centre,
+                radius_m,
+                axis,
+            } => {
+                let rel = x - centre;
+                let h = rel.dot(axis);
+                if h <= 0.0 {
+                    return WallShape::SphereInside { centre, radius_m }.contact(x, r, extra);
+                }
+                let radial = rel - axis * h;
+                let rl = radial.length();
+                if rl == 0.0 {
+                    return None;
+                }
+                let rim = centre + radial * (radius_m / rl);
+                let del = x - rim;
+                (del.length_squared() < reach * reach)
+                    .then_some(WallContactGeom { del, r_eff_m: r })
+            }
+        }
+    }
+}
