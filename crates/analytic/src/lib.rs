@@ -56,3 +56,41 @@ pub(crate) fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         })
         .collect()
 }
+
+#[cfg(test)]
+pub(crate) mod test_util {
+    /// Composite Simpson rule with `n` (even) intervals — an independent numerical check.
+    pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+        assert!(n % 2 == 0);
+        let h = (b - a) / n as f64;
+        let mut s = f(a) + f(b);
+        for i in 1..n {
+            let x = a + h * i as f64;
+            s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(x);
+        }
+        s * h / 3.0
+    }
+
+    /// ∫_lo^hi f(r) dr evaluated in u = ln r (well resolved over many decades).
+    pub fn log_simpson(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
+        simpson(|u| f(u.exp()) * u.exp(), lo.ln(), hi.ln(), n)
+    }
+
+    /// Relative difference.
+    pub fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_space_hits_end_points_and_is_geometric() {
+        let v = log_space(1e-5, 1e-3, 3);
+        assert_eq!(v[0], 1e-5);
+        assert_eq!(v[2], 1e-3);
+        assert!((v[1] - 1e-4).abs() < 1e-18);
+    }
+}

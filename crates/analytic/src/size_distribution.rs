@@ -113,7 +113,8 @@ impl CubicDistribution {
     /// (3/2) r0 (1 + x)/(1 + x + x²): → 1.5 r0 for x → 0 and exactly r0 for x = 1.
     pub fn mean_radius_m(&self) -> f64 {
         let x = self.radius_ratio();
-        1.5 * self.min_radius_m * (1.0 + x) / (1.0 + x + x * x)
+        // Factor grouped so that x = 1 gives exactly 3/3 = 1, i.e. r̄ = r0 with no rounding.
+        self.min_radius_m * (1.5 * (1.0 + x) / (1.0 + x + x * x))
     }
 
     /// Total surface area SA_T = 12π N1 r1² (r1/r0 − 1) (Appendix), computed with (r1 − r0)/r0.
@@ -446,4 +447,194 @@ pub fn fig2_ideal_curves(n_points: usize) -> Result<Vec<WeightFractionCurve>> {
         .iter()
         .map(|&b| weight_fraction_curve(b, FIG2_MIN_DIAMETER_M, FIG2_MAX_DIAMETER_M, n_points))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::{log_simpson, rel};
+    use std::f64::consts::PI;
+
+    fn dist(r0: f64, r1: f64) -> CubicDistribution {
+        CubicDistribution::new(r0, r1, 3.0).unwrap()
+    }
+
+    #[test]
+    fn mean_matches_appendix_closed_form() {
+        for &(r0, r1) in &[(1e-3, 1.0), (0.2, 0.5), (1e-6, 20.0)] {
+            let expected = 1.5 * r1 * r0 * (r1 + r0) / (r1 * r1 + r1 * r0 + r0 * r0);
+            assert!(rel(dist(r0, r1).mean_radius_m(), expected) < 1e-14);
+        }
+    }
+
+    #[test]
+    fn moments_match_numerical_quadrature_of_defining_integrals() {
+        for &(r0, r1) in &[(1e-3, 1.0), (0.3, 0.5), (1e-6, 20.0), (2.0, 2.5)] {
+            let d = dist(r0, r1);
+            let n = |r: f64| d.number_density(r).unwrap();
+            let count = log_simpson(n, r0, r1, 4000);
+            let mean = log_simpson(|r| r * n(r), r0, r1, 4000) / count;
+            let area = log_simpson(|r| 4.0 * PI * r * r * n(r), r0, r1, 4000);
+            let vol = log_simpson(|r| 4.0 / 3.0 * PI * r.powi(3) * n(r), r0, r1, 4000);
+            let nbar = log_simpson(|r| r * d.normalized_density(r).unwrap(), r0, r1, 4000);
+            assert!(rel(count, d.total_number()) < 1e-8, "count {r0} {r1}");
+            assert!(rel(mean, d.mean_radius_m()) < 1e-8, "mean {r0} {r1}");
+            assert!(rel(nbar, d.mean_radius_m()) < 1e-8, "nbar mean {r0} {r1}");
+            assert!(
+                rel(area, d.total_surface_area_m2()) < 1e-8,
+                "area {r0} {r1}"
+            );
+            assert!(rel(vol, d.total_volume_m3()) < 1e-8, "vol {r0} {r1}");
+            // Half-area and half-volume radii split the integrals in two.
+            let rh = d.half_area_radius_m();
+            let below = log_simpson(|r| r * r * n(r), r0, rh, 4000);
+            let above = log_simpson(|r| r * r * n(r), rh, r1, 4000);
+            assert!(rel(below, above) < 1e-8);
+            let rv = d.half_volume_radius_m();
+            let below = log_simpson(|r| r.powi(3) * n(r), r0, rv, 4000);
+            let above = log_simpson(|r| r.powi(3) * n(r), rv, r1, 4000);
+            assert!(rel(below, above) < 1e-8);
+            // Area ratio at an interior split.
+            let rc = (r0 * r0 * r1).cbrt();
+            let below = log_simpson(|r| r * r * n(r), r0, rc, 4000);
+            let above = log_simpson(|r| r * r * n(r), rc, r1, 4000);
+            assert!(rel(below / above, d.surface_area_ratio(rc).unwrap()) < 1e-8);
+        }
+    }
+
+    #[test]
+    fn small_ratio_limits_are_stable_down_to_1e_minus_9() {
+        let d = dist(1e-9, 1.0);
+        assert!(rel(d.mean_radius_m(), 1.5e-9) < 1e-8);
+        assert!(rel(d.half_area_radius_m(), 2e-9) < 1e-8);
+        assert!(rel(d.half_volume_radius_m(), (1e-9f64).sqrt()) < 1e-15);
+        assert!(rel(d.total_volume_m3(), 4.0 * PI * 3.0 * 9.0 * 10f64.ln()) < 1e-14);
+        assert!(rel(d.total_number(), 3.0 * 1e27) < 1e-8);
+        assert!(d.total_surface_area_m2().is_finite());
+    }
+
+    #[test]
+    fn equal_radii_is_a_single_size_without_nans() {
+        let d = dist(0.7, 0.7);
+        assert_eq!(d.mean_radius_m(), 0.7);
+        assert_eq!(d.total_volume_m3(), 0.0);
+        assert_eq!(d.total_surface_area_m2(), 0.0);
+        assert_eq!(d.total_number(), 0.0);
+        assert!((d.half_area_radius_m() - 0.7).abs() < 1e-15);
+        assert!((d.half_volume_radius_m() - 0.7).abs() < 1e-15);
+        assert_eq!(d.surface_area_ratio(0.7).unwrap(), 0.0);
+        assert!(d.normalized_density(0.7).is_err());
+        // Nearly equal radii: expm1 keeps the count accurate: N1((1+ε)³ − 1) ≈ 3 N1 ε.
+        let e = 1e-12;
+        let d = dist(1.0, 1.0 + e);
+        assert!(rel(d.total_number(), 3.0 * 3.0 * e) < 1e-3);
+        assert!(rel(d.mean_radius_m(), 1.0 + 0.5 * e) < 1e-15);
+    }
+
+    #[test]
+    fn invalid_inputs_are_typed_errors() {
+        let err = CubicDistribution::new(2.0, 1.0, 1.0).unwrap_err();
+        assert!(err.to_string().contains("min_radius_m"));
+        assert!(CubicDistribution::new(0.0, 1.0, 1.0).is_err());
+        assert!(CubicDistribution::new(1.0, 2.0, -1.0).is_err());
+        assert!(dist(1.0, 2.0).number_density(3.0).is_err());
+        assert!(dist(1.0, 2.0).surface_area_ratio(2.0).is_err());
+        assert!(coating_layers(0.01, 1.0).is_err());
+        assert!(largest_grain_radius_m(100.0, 1e-6, 1.0, 1.5).is_err());
+    }
+
+    #[test]
+    fn section_2_3_worked_numbers() {
+        let n = section_2_3(&Section23Inputs::default()).unwrap();
+        // Mean ~ 1.5 r0 for r0 = 1 and 10 µm.
+        assert!(rel(n.distributions[0].mean_radius_m, 1.5e-6) < 1e-6);
+        assert!(rel(n.distributions[1].mean_radius_m, 1.5e-5) < 1e-6);
+        // Half-volume radius √(1e-6 × 20) = 4.47 mm ("4.5 millimeters").
+        assert!((n.distributions[0].half_volume_radius_m - 4.472e-3).abs() < 1e-6);
+        // SA_T ≈ 12π N1 r1³/r0 when r0 ≪ r1.
+        let s = &n.distributions[0];
+        assert!(rel(s.total_surface_area_m2, s.total_surface_area_approx_m2) < 1e-6);
+        // "approximately 1000 times more surface area": (1000 − 1)/(1 − 1e-4).
+        assert!(rel(n.area_ratio_example, 999.0 / (1.0 - 1e-4)) < 1e-12);
+        assert!((n.coating[0].layers - 50.0).abs() < 1e-9);
+        assert!((n.coating[1].layers - 20.0).abs() < 1e-9);
+        assert!(
+            rel(
+                n.coating[0].grains_available / n.coating[0].grains_per_layer,
+                50.0
+            ) < 1e-12
+        );
+    }
+
+    #[test]
+    fn largest_grain_solves_the_volume_balance() {
+        for &(big_r, r0, n1, phi) in &[
+            (162.0, 1e-6, 1.0, 0.59),
+            (162.0, 1e-6, 100.0, 1.0),
+            (1.0, 0.5, 2.0, 0.6),
+            (1e4, 1e-9, 1e6, 0.3),
+            (1.0, 1e-3, 1e9, 0.5),
+        ] {
+            let r1 = largest_grain_radius_m(big_r, r0, n1, phi).unwrap();
+            assert!(r1 >= r0);
+            let lhs = 4.0 * PI * n1 * r1.powi(3) * (r1 / r0).ln();
+            let rhs = phi * 4.0 / 3.0 * PI * big_r.powi(3);
+            assert!(
+                rel(lhs, rhs) < 1e-12,
+                "{big_r} {r0} {n1} {phi}: {lhs} vs {rhs}"
+            );
+        }
+        // φ = 1 recovers the Appendix's printed form (1/(3N1))(R/r1)³ = ln(r1/r0).
+        let r1 = largest_grain_radius_m(162.0, 1e-6, 1.0, 1.0).unwrap();
+        assert!(rel((162.0 / r1).powi(3) / 3.0, (r1 / 1e-6).ln()) < 1e-12);
+    }
+
+    #[test]
+    fn weight_fraction_matches_closed_forms() {
+        let (lo, hi) = (1e-5, 1e-3);
+        for &d in &[1e-5, 3e-5, 1e-4, 5e-4, 1e-3] {
+            let w2 = weight_fraction_finer(d, lo, hi, 2.0).unwrap();
+            assert!((w2 - (d - lo) / (hi - lo)).abs() < 1e-14);
+            let w3 = weight_fraction_finer(d, lo, hi, 3.0).unwrap();
+            assert!((w3 - (d / lo).ln() / (hi / lo).ln()).abs() < 1e-14);
+            let w33 = weight_fraction_finer(d, lo, hi, 3.3).unwrap();
+            let p = -0.3f64;
+            let expected = (d.powf(p) - lo.powf(p)) / (hi.powf(p) - lo.powf(p));
+            assert!((w33 - expected).abs() < 1e-12);
+            // Continuity through b = 3.
+            for &b in &[3.0 - 1e-9, 3.0 + 1e-9] {
+                let w = weight_fraction_finer(d, lo, hi, b).unwrap();
+                assert!((w - w3).abs() < 1e-8, "b = {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn weight_fraction_matches_mass_quadrature() {
+        let (lo, hi, b) = (1e-5, 1e-3, 2.7);
+        let mass = |d: f64| d.powi(3) * d.powf(-b - 1.0);
+        let total = log_simpson(mass, lo, hi, 4000);
+        let d = 2e-4;
+        let part = log_simpson(mass, lo, d, 4000);
+        assert!(rel(weight_fraction_finer(d, lo, hi, b).unwrap(), part / total) < 1e-9);
+    }
+
+    #[test]
+    fn fig2_curves_are_monotone_from_0_to_1() {
+        let curves = fig2_ideal_curves(50).unwrap();
+        assert_eq!(curves.len(), 4);
+        for c in &curves {
+            assert_eq!(c.diameter_m.len(), 50);
+            assert_eq!(c.fraction_finer[0], 0.0);
+            assert!((c.fraction_finer[49] - 1.0).abs() < 1e-15);
+            assert!(c.fraction_finer.windows(2).all(|w| w[1] >= w[0]));
+        }
+        // Steeper distributions hold more mass in fines at any interior diameter.
+        let mid = 25;
+        assert!(curves
+            .windows(2)
+            .all(|w| w[1].fraction_finer[mid] > w[0].fraction_finer[mid]));
+        assert!(weight_fraction_curve(3.0, 1e-3, 1e-5, 10).is_err());
+        assert!(weight_fraction_curve(3.0, 1e-5, 1e-3, 1).is_err());
+    }
 }
