@@ -196,3 +196,117 @@ pub fn net_cohesive_force_n(
     let area = effective_area_m2(radius_1_m, radius_2_m)?;
     Ok(area * yield_strength_pa(s_yy_n_per_m, mean_grain_radius_m)?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::size_distribution::CubicDistribution;
+    use crate::test_util::{rel, simpson};
+    use std::f64::consts::PI;
+
+    fn paper_ideal() -> f64 {
+        ideal_strength_coefficient(
+            PAPER_HAMAKER_N_PER_M,
+            PAPER_COORDINATION_NUMBER,
+            PAPER_PACKING_FRACTION,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn ideal_law_reproduces_numeric_sigma() {
+        // 0.125 × 0.036 × 4.5 × 0.55 = 0.0111375 ("0.011").
+        assert!(rel(paper_ideal(), 0.0111375) < 1e-14);
+        // "micron radius grains ... over 11 kPa", "100 micron grains ... over 100 Pa".
+        assert!(yield_strength_pa(paper_ideal(), 1e-6).unwrap() > 11e3);
+        assert!(yield_strength_pa(paper_ideal(), 1e-4).unwrap() > 100.0);
+    }
+
+    #[test]
+    fn projection_factor_is_mean_of_cosine() {
+        let theta = PAPER_PROJECTION_HALF_ANGLE_RAD;
+        let f = projection_factor(theta).unwrap();
+        assert!(rel(f, 3.0 / PI * (PI / 3.0).sin()) < 1e-15);
+        let numeric = simpson(f64::cos, -theta, theta, 2000) / (2.0 * theta);
+        assert!(rel(f, numeric) < 1e-12);
+        assert!(projection_factor(4.0).is_err());
+    }
+
+    #[test]
+    fn correction_product_is_not_the_printed_value() {
+        let c = correction_comparison(
+            paper_ideal(),
+            PAPER_TENSION_FRACTION,
+            PAPER_PROJECTION_HALF_ANGLE_RAD,
+            PAPER_FORCE_RATIO,
+            PAPER_S_YY_N_PER_M,
+        )
+        .unwrap();
+        let expected = 0.0111375 * 0.6 * (1.5 * 3f64.sqrt() / PI) / 11.25;
+        assert!(rel(c.corrected_s_n_per_m, expected) < 1e-14);
+        assert!((c.corrected_s_n_per_m - 4.91e-4).abs() < 0.01e-4);
+        assert!(c.corrected_over_printed > 3.0 && c.corrected_over_printed < 3.3);
+    }
+
+    #[test]
+    fn empirical_law_matches_simulation_and_grain_size_predictions() {
+        // r̄ = 1.25 cm → 0.0125 Pa (paper: simulations found 0.012 Pa).
+        let s = yield_strength_pa(PAPER_S_YY_N_PER_M, 1.25e-2).unwrap();
+        assert!(rel(s, 0.01248) < 1e-12);
+        // Diameters 1, 10, 100 µm → ~300, 30, 3 Pa (exactly 312, 31.2, 3.12).
+        for &(d, p) in &[(1e-6, 312.0), (1e-5, 31.2), (1e-4, 3.12)] {
+            assert!(
+                rel(
+                    strength_for_grain_diameter_pa(PAPER_S_YY_N_PER_M, d).unwrap(),
+                    p
+                ) < 1e-12
+            );
+        }
+    }
+
+    #[test]
+    fn inverse_for_25_pa_gives_paper_sizes() {
+        let g = grain_size_for_strength(PAPER_S_YY_N_PER_M, 25.0, 20.0).unwrap();
+        assert!(rel(g.mean_diameter_m, 12.48e-6) < 1e-12); // "12.5 microns"
+        assert!(rel(g.min_radius_limit_m, 6.24e-6 / 1.5) < 1e-12);
+        assert!((2.0 * g.min_radius_exact_m - 8.32e-6).abs() < 1e-9); // "~8 microns"
+                                                                      // Exact r0 reproduces the target mean through the Appendix formula.
+        let d = CubicDistribution::new(g.min_radius_exact_m, 20.0, 1.0).unwrap();
+        assert!(rel(d.mean_radius_m(), g.mean_radius_m) < 1e-13);
+    }
+
+    #[test]
+    fn min_radius_inverts_the_appendix_mean_everywhere() {
+        for &(r0, r1) in &[
+            (1e-9, 1.0),
+            (0.1, 1.0),
+            (0.5, 1.0),
+            (0.999, 1.0),
+            (1.0, 1.0),
+        ] {
+            let mean = CubicDistribution::new(r0, r1, 1.0).unwrap().mean_radius_m();
+            let back = min_radius_for_mean_m(mean, r1).unwrap();
+            assert!(rel(back, r0) < 1e-12, "{r0}: {back}");
+        }
+        assert!(min_radius_for_mean_m(2.0, 1.0).is_err());
+    }
+
+    #[test]
+    fn effective_area_limits() {
+        let r = 4.25;
+        assert!(rel(effective_area_m2(r, r).unwrap(), PI * r * r) < 1e-15);
+        assert!(rel(effective_area_m2(1.0, 1e8).unwrap(), 2.0 * PI) < 1e-15);
+        assert_eq!(
+            effective_area_m2(2.0, 3.0).unwrap(),
+            effective_area_m2(3.0, 2.0).unwrap()
+        );
+        let harmonic = 2.0 / (1.0 / (PI * 4.0) + 1.0 / (PI * 9.0));
+        assert!(rel(effective_area_m2(2.0, 3.0).unwrap(), harmonic) < 1e-14);
+        let f = net_cohesive_force_n(2.0, 3.0, 1.56e-4, 1e-5).unwrap();
+        assert!(rel(f, 2.0 * PI * 4.0 * 9.0 / 13.0 * 1.56e-4 / 1e-5) < 1e-14);
+        assert!(effective_area_m2(-1.0, 1.0)
+            .unwrap_err()
+            .to_string()
+            .contains("radius_1_m"));
+    }
+}

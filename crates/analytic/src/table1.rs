@@ -116,3 +116,55 @@ pub fn aggregate_surface_weight(
         boulder_weight_n: boulder_mass * g,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::strength::PAPER_S_YY_N_PER_M;
+    use crate::test_util::rel;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn rows_follow_eq_net_cohesion() {
+        let rows = table1_rows(
+            &TABLE1_BOND_NUMBERS,
+            TABLE1_BOULDER_RADIUS_M,
+            TABLE1_BOULDER_RADIUS_M,
+            TABLE1_IMPLIED_WEIGHT_N,
+            PAPER_S_YY_N_PER_M,
+        )
+        .unwrap();
+        let area = PI * 4.25 * 4.25;
+        for r in &rows {
+            assert!(rel(r.cohesive_force_n, r.bond_number * 24.83) < 1e-14);
+            assert!(rel(r.mean_grain_radius_m * r.cohesive_force_n, area * 1.56e-4) < 1e-14);
+        }
+        // Printed: B = 1 → 0.36 mm, B = 0.001 → 356.43 mm (within the paper's rounding of W).
+        assert!((rows[3].mean_grain_radius_m - 0.36e-3).abs() < 0.005e-3);
+        assert!(rel(rows[0].mean_grain_radius_m, 0.35643) < 1e-3);
+        assert!(rel(rows[6].mean_grain_radius_m, 0.018e-3) < 0.02);
+        assert!(table1_rows(&[], 1.0, 1.0, 1.0, 1.0).is_err());
+        assert!(table1_rows(&[0.0], 1.0, 1.0, 1.0, 1.0).is_err());
+    }
+
+    #[test]
+    fn aggregate_weight_is_consistent_newtonian_gravity() {
+        let a = aggregate_surface_weight(2000, 4.25, 3400.0, 0.59).unwrap();
+        // Volume balance: n boulders fill φ of the sphere.
+        let v_b = 4.0 / 3.0 * PI * 4.25f64.powi(3);
+        assert!(
+            rel(
+                0.59 * 4.0 / 3.0 * PI * a.asteroid_radius_m.powi(3),
+                2000.0 * v_b
+            ) < 1e-12
+        );
+        // g = (4/3)πG ρ_bulk R for a homogeneous sphere.
+        let g = 4.0 / 3.0 * PI * G_SI * 3400.0 * 0.59 * a.asteroid_radius_m;
+        assert!(rel(a.surface_gravity_m_s2, g) < 1e-12);
+        assert!(rel(a.boulder_weight_n, 3400.0 * v_b * g) < 1e-12);
+        // "forming an asteroid of size ~100 meters".
+        assert!(a.asteroid_radius_m > 50.0 && a.asteroid_radius_m < 80.0);
+        assert!(aggregate_surface_weight(0, 4.25, 3400.0, 0.59).is_err());
+        assert!(aggregate_surface_weight(10, 4.25, 3400.0, 0.0).is_err());
+    }
+}
