@@ -161,7 +161,6 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
     dt: f64,
     time_s: f64,
 ) {
-    let n = bodies.len();
     let law = world.law;
     let pbc = world.pbc;
     // Self-gravity (refreshed every k steps).
