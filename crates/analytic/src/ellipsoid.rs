@@ -132,3 +132,114 @@ pub fn sphere_omega_sq(density_kg_m3: f64) -> Result<f64> {
     positive("density_kg_m3", density_kg_m3)?;
     Ok(4.0 / 3.0 * std::f64::consts::PI * G_SI * density_kg_m3)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::{rel, simpson};
+    use std::f64::consts::PI;
+
+    #[test]
+    fn carlson_rd_reference_values() {
+        // Carlson (1995) Table values.
+        assert!(rel(carlson_rd(0.0, 2.0, 1.0).unwrap(), 1.797_210_352_103_4) < 1e-13);
+        assert!(rel(carlson_rd(2.0, 3.0, 4.0).unwrap(), 0.165_105_272_942_61) < 1e-13);
+        for &x in &[1e-6, 1.0, 7.5, 1e8] {
+            assert!(rel(carlson_rd(x, x, x).unwrap(), x.powf(-1.5)) < 1e-14);
+        }
+        // R_D(x, y, z) symmetric in x, y.
+        let swapped = carlson_rd(3.0, 2.0, 4.0).unwrap();
+        assert!(rel(carlson_rd(2.0, 3.0, 4.0).unwrap(), swapped) < 1e-15);
+        assert!(carlson_rd(0.0, 0.0, 1.0).is_err());
+        assert!(carlson_rd(1.0, 1.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn sphere_gives_four_thirds_pi_g_rho() {
+        let g = Ellipsoid::sphere(123.0)
+            .unwrap()
+            .gravity_coefficients(2100.0)
+            .unwrap();
+        let w = 4.0 / 3.0 * PI * G_SI * 2100.0;
+        for v in [g.omega_alpha_sq, g.omega_beta_sq, g.omega_gamma_sq] {
+            assert!(rel(v, w) < 1e-14);
+        }
+        assert!(rel(sphere_omega_sq(2100.0).unwrap(), w) < 1e-15);
+    }
+
+    #[test]
+    fn oblate_spheroid_matches_maclaurin_index_symbols() {
+        for &c in &[0.9, 0.5, 0.1, 1e-3] {
+            // Written with c = √(1−e²) and asin e = acos c so the reference itself is accurate.
+            let e2: f64 = (1.0 - c) * (1.0 + c);
+            let e = e2.sqrt();
+            let a1 = c * c.acos() / (e2 * e) - c * c / e2;
+            let a3 = 2.0 / e2 - 2.0 * c * c.acos() / (e2 * e);
+            let [x, y, z] = Ellipsoid::new(1.0, 1.0, c).unwrap().index_symbols();
+            assert!(rel(x, a1) < 1e-11, "c = {c}");
+            assert!(rel(y, a1) < 1e-11);
+            assert!(rel(z, a3) < 1e-11);
+        }
+    }
+
+    #[test]
+    fn prolate_spheroid_matches_closed_form() {
+        for &b in &[0.9, 0.5, 0.1, 1e-3] {
+            // 1 − e² = b², ln((1+e)/(1−e)) = 2 ln((1+e)/b).
+            let e2: f64 = (1.0 - b) * (1.0 + b);
+            let e = e2.sqrt();
+            let l = 2.0 * ((1.0 + e) / b).ln();
+            let a1 = b * b / (e2 * e) * (l - 2.0 * e);
+            let a2 = 1.0 / e2 - b * b / (2.0 * e2 * e) * l;
+            let [x, y, z] = Ellipsoid::new(1.0, b, b).unwrap().index_symbols();
+            assert!(rel(x, a1) < 1e-9, "b = {b}: {x} vs {a1}");
+            assert!(rel(y, a2) < 1e-11);
+            assert!(rel(z, a2) < 1e-11);
+        }
+    }
+
+    /// αβγ ∫0^∞ dv/((a_i²+v)√(Π(a_j²+v))) by Simpson after v = s t²/(1−t)², which makes the
+    /// integrand smooth on [0, 1].
+    fn quadrature_index(axes: [f64; 3], i: usize) -> f64 {
+        let s = axes[0] * axes[0];
+        let f = |t: f64| {
+            if t >= 1.0 {
+                return 0.0;
+            }
+            let v = s * t * t / ((1.0 - t) * (1.0 - t));
+            let dv = 2.0 * s * t / (1.0 - t).powi(3);
+            let d: f64 = axes.iter().map(|a| a * a + v).product();
+            dv / ((axes[i] * axes[i] + v) * d.sqrt())
+        };
+        axes[0] * axes[1] * axes[2] * simpson(f, 0.0, 1.0, 20_000)
+    }
+
+    #[test]
+    fn triaxial_matches_direct_quadrature_and_sums_to_two() {
+        for axes in [[3.0, 2.0, 1.0], [10.0, 4.0, 0.5], [1.0, 0.99, 0.3]] {
+            let body = Ellipsoid::new(axes[0], axes[1], axes[2]).unwrap();
+            let idx = body.index_symbols();
+            for (i, &v) in idx.iter().enumerate() {
+                let q = quadrature_index(axes, i);
+                assert!(rel(v, q) < 1e-9, "{axes:?} {i}: {v} vs {q}");
+            }
+            assert!((idx.iter().sum::<f64>() - 2.0).abs() < 1e-13);
+            // ω_α² < ω_β² < ω_γ² for α > β > γ (§5.1).
+            assert!(idx[0] < idx[1] && idx[1] < idx[2]);
+            let g = body.gravity_coefficients(2000.0).unwrap();
+            assert!(rel(g.omega_alpha_sq, 2.0 * PI * G_SI * 2000.0 * idx[0]) < 1e-15);
+        }
+    }
+
+    #[test]
+    fn invalid_axes_are_rejected() {
+        let e = Ellipsoid::new(1.0, 2.0, 0.5).unwrap_err();
+        assert!(e.to_string().contains("beta_m"));
+        assert!(Ellipsoid::new(1.0, 0.5, 0.7).is_err());
+        assert!(Ellipsoid::new(1.0, 1.0, 0.0).is_err());
+        assert!(Ellipsoid::sphere(1.0)
+            .unwrap()
+            .gravity_coefficients(-1.0)
+            .is_err());
+    }
+}

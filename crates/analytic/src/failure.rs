@@ -330,3 +330,216 @@ pub fn required_strength_pa(diameter_m: f64, density_kg_m3: f64, period_s: f64) 
     let alpha = 0.5 * diameter_m;
     Ok((density_kg_m3 * alpha * alpha * (w * w - w_sph)).max(0.0))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::rel;
+    use crate::G_SI;
+    use std::f64::consts::PI;
+
+    const RHO: f64 = 2100.0;
+
+    #[test]
+    fn sphere_stress_is_hydrostatic_at_rest() {
+        let body = Ellipsoid::sphere(100.0).unwrap();
+        let s = principal_stresses(&body, RHO, 0.0, [0.0; 3]).unwrap();
+        let p = -0.5 * RHO * 4.0 / 3.0 * PI * G_SI * RHO * 1e4;
+        for v in [s.sigma_x_pa, s.sigma_y_pa, s.sigma_z_pa] {
+            assert!(rel(v, p) < 1e-14);
+        }
+        assert!(von_mises_sqrt_j2(&s) < 1e-12 * p.abs());
+        // Stresses vanish at the surface (𝓔 = 0) and outside points are rejected.
+        let s = principal_stresses(&body, RHO, 1e-3, [100.0, 0.0, 0.0]).unwrap();
+        assert_eq!(s.sigma_x_pa, 0.0);
+        assert!(principal_stresses(&body, RHO, 0.0, [101.0, 0.0, 0.0]).is_err());
+    }
+
+    #[test]
+    fn von_mises_of_uniaxial_is_sigma_over_root3() {
+        let s = PrincipalStresses {
+            sigma_x_pa: 6.0,
+            sigma_y_pa: 0.0,
+            sigma_z_pa: 0.0,
+        };
+        assert!(rel(von_mises_sqrt_j2(&s), 6.0 / 3f64.sqrt()) < 1e-15);
+    }
+
+    /// At each closed-form limit, the Drucker–Prager margin of the assumed stress state is zero.
+    #[test]
+    fn drucker_prager_boundary_equals_closed_form_limits() {
+        let (alpha, sigma_y, w_a2) = (200.0, 25.0, 5e-7);
+        for &phi in &[0.0, 30.0, 45.0, 90.0] {
+            let w2 =
+                failure_spin_sq(FailureModel::Elongate, w_a2, RHO, alpha, sigma_y, phi).unwrap();
+            let sx = 0.5 * RHO * (w2 - w_a2) * alpha * alpha;
+            let st = PrincipalStresses {
+                sigma_x_pa: sx,
+                sigma_y_pa: 0.0,
+                sigma_z_pa: 0.0,
+            };
+            let c = drucker_prager(&st, sigma_y, phi).unwrap();
+            assert!(
+                c.margin_pa.abs() < 1e-12 * sigma_y,
+                "elongate φ={phi}: {}",
+                c.margin_pa
+            );
+            let w2 = failure_spin_sq(FailureModel::Oblate, w_a2, RHO, alpha, sigma_y, phi).unwrap();
+            let sx = 0.5 * RHO * (w2 - w_a2) * alpha * alpha;
+            let st = PrincipalStresses {
+                sigma_x_pa: sx,
+                sigma_y_pa: sx,
+                sigma_z_pa: 0.0,
+            };
+            let c = drucker_prager(&st, sigma_y, phi).unwrap();
+            assert!(
+                c.margin_pa.abs() < 1e-12 * sigma_y,
+                "oblate φ={phi}: {}",
+                c.margin_pa
+            );
+            // A little more spin violates it.
+            let st = PrincipalStresses {
+                sigma_x_pa: 1.01 * sx,
+                sigma_y_pa: 1.01 * sx,
+                sigma_z_pa: 0.0,
+            };
+            assert!(!drucker_prager(&st, sigma_y, phi).unwrap().stable);
+        }
+    }
+
+    #[test]
+    fn conservative_limit_is_elongate_at_90_degrees() {
+        for &alpha in &[1.0, 300.0, 5e4] {
+            let c = cohesive_spin_term(FailureModel::Conservative, RHO, alpha, 100.0, 0.0).unwrap();
+            let e = cohesive_spin_term(FailureModel::Elongate, RHO, alpha, 100.0, 90.0).unwrap();
+            assert!(rel(c, e) < 1e-15);
+            // φ = 0 doubles the elongate term ("only by a factor of 2").
+            let e0 = cohesive_spin_term(FailureModel::Elongate, RHO, alpha, 100.0, 0.0).unwrap();
+            assert!(rel(e0, 2.0 * c) < 1e-15);
+        }
+    }
+
+    #[test]
+    fn shape_ratio_runs_from_one_to_one_and_a_half() {
+        assert!(rel(shape_ratio_elongate_over_oblate(0.0).unwrap(), 1.0) < 1e-15);
+        assert!(rel(shape_ratio_elongate_over_oblate(90.0).unwrap(), 1.5) < 1e-15);
+        let v: Vec<f64> = (0..=90)
+            .map(|d| shape_ratio_elongate_over_oblate(d as f64).unwrap())
+            .collect();
+        assert!(v.windows(2).all(|w| w[1] > w[0]));
+        // Consistency with the two model terms themselves.
+        let e = cohesive_spin_term(FailureModel::Elongate, RHO, 10.0, 1.0, 40.0).unwrap();
+        let o = cohesive_spin_term(FailureModel::Oblate, RHO, 10.0, 1.0, 40.0).unwrap();
+        assert!(rel(e / o, shape_ratio_elongate_over_oblate(40.0).unwrap()) < 1e-14);
+        assert!(shape_ratio_elongate_over_oblate(91.0).is_err());
+        assert!(shape_ratio_elongate_over_oblate(-1.0).is_err());
+    }
+
+    #[test]
+    fn paper_factors_at_45_and_30_degrees() {
+        let f45 = strength_reduction_factor(45.0).unwrap();
+        let s = 0.5f64.sqrt();
+        assert!(rel(f45, (3.0 + s) / (2.0 * (3.0 - s))) < 1e-15);
+        assert!((f45 - 0.8).abs() < 0.01); // paper: 0.8 (really 0.808)
+        assert!(rel(strength_reduction_factor(30.0).unwrap(), 0.7) < 1e-14); // paper: 0.7
+        assert!(rel(strength_reduction_factor(90.0).unwrap(), 1.0) < 1e-15);
+        assert!(rel(strength_reduction_factor(0.0).unwrap(), 0.5) < 1e-15);
+        // Combined with the oblate factor 1/1.5: 0.7 × 0.667 ≈ 0.47 (paper: 0.47).
+        let comb = strength_reduction_factor(30.0).unwrap()
+            / shape_ratio_elongate_over_oblate(90.0).unwrap();
+        assert!((comb - 0.47).abs() < 0.005);
+    }
+
+    #[test]
+    fn zero_strength_period_is_the_spin_barrier() {
+        // P = √(3π/(Gρ)): ≈ 2.33 h at 2 g/cm³, independent of size.
+        let expected = (3.0 * PI / (G_SI * 2000.0)).sqrt() / 3600.0;
+        for &d in &[1.0, 1e3, 1e5] {
+            let p = spin_limit_period_h(d, 2000.0, 0.0, 90.0, FailureModel::Conservative).unwrap();
+            assert!(rel(p, expected) < 1e-14);
+        }
+        assert!((expected - 2.33).abs() < 0.01);
+    }
+
+    #[test]
+    fn spin_curve_is_faster_for_smaller_bodies() {
+        let c = spin_limit_curve(
+            RHO,
+            25.0,
+            90.0,
+            FailureModel::Conservative,
+            SPIN_CURVE_MIN_DIAMETER_M,
+            SPIN_CURVE_MAX_DIAMETER_M,
+            60,
+        )
+        .unwrap();
+        assert_eq!(c.diameter_m[0], 1.0);
+        assert_eq!(c.diameter_m[59], 1e5);
+        assert!(c.period_h.windows(2).all(|w| w[1] > w[0]));
+        // Small-body limit: ω ≈ √(σ/ρ)/α, P ≈ 2π α √(ρ/σ).
+        let p_small = 2.0 * PI * 0.5 * (RHO / 25.0f64).sqrt() / 3600.0;
+        assert!(rel(c.period_h[0], p_small) < 1e-3);
+        assert!(
+            spin_limit_curve(RHO, 25.0, 90.0, FailureModel::Conservative, 10.0, 1.0, 10).is_err()
+        );
+    }
+
+    #[test]
+    fn escape_cutoff_is_where_failure_spin_equals_escape_spin() {
+        for &sigma in &[1.0, 25.0, 100.0, 3000.0] {
+            let d = escape_cutoff_diameter_m(sigma, RHO, ESCAPE_RATIO).unwrap();
+            let w_fail = failure_spin_sq(
+                FailureModel::Conservative,
+                sphere_omega_sq(RHO).unwrap(),
+                RHO,
+                0.5 * d,
+                sigma,
+                90.0,
+            )
+            .unwrap();
+            assert!(rel(w_fail, escape_spin_sq(RHO, ESCAPE_RATIO).unwrap()) < 1e-13);
+            assert!(rel(implied_escape_ratio(sigma, RHO, d).unwrap(), ESCAPE_RATIO) < 1e-13);
+        }
+        // k = 2: D = 2√(σ/(ρ ω_sph²)).
+        let d25 = escape_cutoff_diameter_m(25.0, RHO, 2.0).unwrap();
+        assert!(
+            rel(
+                d25,
+                2.0 * (25.0 / (RHO * sphere_omega_sq(RHO).unwrap())).sqrt()
+            ) < 1e-15
+        );
+        assert!(escape_cutoff_diameter_m(25.0, RHO, 1.0).is_err());
+        assert!(
+            rel(
+                escape_period_h(RHO, 2.0).unwrap() * 2f64.sqrt(),
+                spin_limit_period_h(1.0, RHO, 0.0, 0.0, FailureModel::Conservative).unwrap()
+            ) < 1e-14
+        );
+    }
+
+    #[test]
+    fn contact_pair_escape_ratio_limits() {
+        assert!(rel(contact_pair_escape_ratio(1e-9).unwrap(), 2.0) < 1e-8);
+        assert!(rel(contact_pair_escape_ratio(1.0).unwrap(), 0.5) < 1e-15);
+        // Direct energy balance for q = 0.5: ω² d² >= 2 G M_tot / d, in units of ω_sph²(primary).
+        let (r1, r2) = (1.0f64, 0.5f64);
+        let k = 2.0 * (r1.powi(3) + r2.powi(3)) / (r1 + r2).powi(3);
+        assert!(rel(contact_pair_escape_ratio(0.5).unwrap(), k) < 1e-15);
+        assert!(contact_pair_escape_ratio(1.5).is_err());
+    }
+
+    #[test]
+    fn required_strength_inverts_the_conservative_limit() {
+        for &(d, sigma) in &[(4.0, 25.0), (200.0, 100.0), (1e3, 3e3)] {
+            let p_h = spin_limit_period_h(d, RHO, sigma, 90.0, FailureModel::Conservative).unwrap();
+            let back = required_strength_pa(d, RHO, p_h * 3600.0).unwrap();
+            assert!(rel(back, sigma) < 1e-10);
+        }
+        // A slow rotator needs no strength.
+        assert_eq!(
+            required_strength_pa(100.0, RHO, 10.0 * 3600.0).unwrap(),
+            0.0
+        );
+        assert!(required_strength_pa(100.0, RHO, 0.0).is_err());
+    }
+}
