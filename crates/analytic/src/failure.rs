@@ -320,6 +320,57 @@ pub fn implied_escape_ratio(
     Ok(1.0 + strength_pa / (density_kg_m3 * alpha * alpha * w_sph))
 }
 
+/// One quoted binary cut-off compared with this crate's escape criterion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CutoffComparison {
+    /// Strength (Pa).
+    pub strength_pa: f64,
+    /// Cut-off diameter quoted by the paper (m), an input.
+    pub quoted_diameter_m: f64,
+    /// Cut-off diameter from [`escape_cutoff_diameter_m`] with the given escape ratio (m).
+    pub computed_diameter_m: f64,
+    /// Escape ratio that the quoted diameter implies, [`implied_escape_ratio`].
+    pub implied_escape_ratio: f64,
+}
+
+/// Compares (strength, quoted cut-off diameter) pairs with the cut-offs from `escape_ratio`.
+pub fn compare_cutoffs(
+    quoted: &[(f64, f64)],
+    density_kg_m3: f64,
+    escape_ratio: f64,
+) -> Result<Vec<CutoffComparison>> {
+    quoted
+        .iter()
+        .map(|&(strength_pa, quoted_diameter_m)| {
+            Ok(CutoffComparison {
+                strength_pa,
+                quoted_diameter_m,
+                computed_diameter_m: escape_cutoff_diameter_m(
+                    strength_pa,
+                    density_kg_m3,
+                    escape_ratio,
+                )?,
+                implied_escape_ratio: implied_escape_ratio(
+                    strength_pa,
+                    density_kg_m3,
+                    quoted_diameter_m,
+                )?,
+            })
+        })
+        .collect()
+}
+
+/// The §6.1 cut-offs as quoted (strength Pa, diameter m) at ρ = 2.1 g/cm³: 1 Pa → 100 m,
+/// 25 Pa → 400 m, weak lunar regolith 100 Pa → 800 m, strong 3 kPa → 4 km. Inputs for comparison.
+pub const PAPER_QUOTED_CUTOFFS: [(f64, f64); 4] = [
+    (1.0, 100.0),
+    (25.0, 400.0),
+    (100.0, 800.0),
+    (3000.0, 4000.0),
+];
+/// Bulk density used for the paper's binary figure (kg/m³).
+pub const PAPER_BINARY_DENSITY_KG_M3: f64 = 2100.0;
+
 /// Strength a sphere-like body of diameter D spinning with period P needs under the conservative
 /// model, σ_Y = ρ α² (ω² − ω_sph²), clamped at 0 for bodies below the gravitational limit (Pa).
 pub fn required_strength_pa(diameter_m: f64, density_kg_m3: f64, period_s: f64) -> Result<f64> {
@@ -515,6 +566,23 @@ mod tests {
                 spin_limit_period_h(1.0, RHO, 0.0, 0.0, FailureModel::Conservative).unwrap()
             ) < 1e-14
         );
+    }
+
+    #[test]
+    fn cutoff_comparison_round_trips() {
+        let rows = compare_cutoffs(&PAPER_QUOTED_CUTOFFS, PAPER_BINARY_DENSITY_KG_M3, 2.0).unwrap();
+        assert_eq!(rows.len(), 4);
+        for r in &rows {
+            let d = escape_cutoff_diameter_m(r.strength_pa, RHO, r.implied_escape_ratio).unwrap();
+            assert!(rel(d, r.quoted_diameter_m) < 1e-12);
+            // Cut-off scales as √σ at fixed k.
+            assert!(
+                rel(
+                    r.computed_diameter_m / r.strength_pa.sqrt(),
+                    rows[0].computed_diameter_m
+                ) < 1e-12
+            );
+        }
     }
 
     #[test]

@@ -61,7 +61,7 @@ pub(crate) fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 pub(crate) mod test_util {
     /// Composite Simpson rule with `n` (even) intervals — an independent numerical check.
     pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
-        assert!(n % 2 == 0);
+        assert!(n.is_multiple_of(2));
         let h = (b - a) / n as f64;
         let mut s = f(a) + f(b);
         for i in 1..n {
