@@ -98,7 +98,7 @@ pub fn drucker_prager(
 }
 
 /// Which closed-form spin limit of §5.2–5.3 to use (all at the body centre, 𝓔 = 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub enum FailureModel {
     /// ω² <= ω_α² + (2/(ρα²)) ((3 − sinφ)/(3 + sinφ)) σ_Y (σ_x ≫ σ_y, σ_z).
     Elongate,
@@ -178,6 +178,27 @@ pub fn spin_limit_period_h(
         sphere_omega_sq(density_kg_m3)?,
         density_kg_m3,
         0.5 * diameter_m,
+        strength_pa,
+        friction_angle_deg,
+    )?;
+    Ok(2.0 * std::f64::consts::PI / w2.sqrt() / 3600.0)
+}
+
+/// Failure spin period (h) of a triaxial ellipsoid: α and ω_α² taken from the body itself
+/// (Carlson R_D), plus the model's cohesive term. For a sphere this equals [`spin_limit_period_h`].
+pub fn ellipsoid_spin_limit_period_h(
+    body: &Ellipsoid,
+    density_kg_m3: f64,
+    strength_pa: f64,
+    friction_angle_deg: f64,
+    model: FailureModel,
+) -> Result<f64> {
+    let g = body.gravity_coefficients(density_kg_m3)?;
+    let w2 = failure_spin_sq(
+        model,
+        g.omega_alpha_sq,
+        density_kg_m3,
+        body.alpha_m,
         strength_pa,
         friction_angle_deg,
     )?;
@@ -404,6 +425,41 @@ mod tests {
         let s = principal_stresses(&body, RHO, 1e-3, [100.0, 0.0, 0.0]).unwrap();
         assert_eq!(s.sigma_x_pa, 0.0);
         assert!(principal_stresses(&body, RHO, 0.0, [101.0, 0.0, 0.0]).is_err());
+    }
+
+    #[test]
+    fn elongate_body_orders_stresses_above_omega_alpha() {
+        // §5.1: ω_α < ω_β < ω_γ ⇒ σ_x > σ_y > σ_z for non-zero spin.
+        let body = Ellipsoid::new(300.0, 200.0, 150.0).unwrap();
+        let g = body.gravity_coefficients(RHO).unwrap();
+        let w = (1.2 * g.omega_alpha_sq).sqrt();
+        let s = principal_stresses(&body, RHO, w, [0.0; 3]).unwrap();
+        assert!(s.sigma_x_pa > 0.0, "tension along α beyond ω_α");
+        assert!(s.sigma_x_pa > s.sigma_y_pa && s.sigma_y_pa > s.sigma_z_pa);
+        // 𝓔 scaling: half-way out along α the stress is (1 − 1/4) of the centre value.
+        let h = principal_stresses(&body, RHO, w, [150.0, 0.0, 0.0]).unwrap();
+        assert!(rel(h.sigma_y_pa, 0.75 * s.sigma_y_pa) < 1e-14);
+    }
+
+    #[test]
+    fn ellipsoid_period_reduces_to_sphere_and_is_slower_when_elongated() {
+        let sphere = Ellipsoid::sphere(200.0).unwrap();
+        for model in [
+            FailureModel::Elongate,
+            FailureModel::Oblate,
+            FailureModel::Conservative,
+        ] {
+            let a = ellipsoid_spin_limit_period_h(&sphere, RHO, 25.0, 40.0, model).unwrap();
+            let b = spin_limit_period_h(400.0, RHO, 25.0, 40.0, model).unwrap();
+            assert!(rel(a, b) < 1e-13);
+        }
+        // Cohesionless elongated body: ω_α² < ω_sph², so the gravitational limit period is longer.
+        let long = Ellipsoid::new(400.0, 200.0, 200.0).unwrap();
+        let p_long =
+            ellipsoid_spin_limit_period_h(&long, RHO, 0.0, 40.0, FailureModel::Elongate).unwrap();
+        let p_sph =
+            ellipsoid_spin_limit_period_h(&sphere, RHO, 0.0, 40.0, FailureModel::Elongate).unwrap();
+        assert!(p_long > p_sph);
     }
 
     #[test]

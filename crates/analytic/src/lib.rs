@@ -24,7 +24,7 @@
 //! | §5.1 ω_α², ω_β², ω_γ² | [`ellipsoid::Ellipsoid::gravity_coefficients`] (via [`ellipsoid::carlson_rd`]) |
 //! | §5.1 σ_x, σ_y, σ_z | [`failure::principal_stresses`] |
 //! | §5.2 √J2, Drucker–Prager | [`failure::von_mises_sqrt_j2`], [`failure::drucker_prager`] |
-//! | §5.2–5.3 elongate / oblate / conservative spin limits | [`failure::failure_spin_sq`], [`failure::spin_limit_period_h`], [`failure::spin_limit_curve`] |
+//! | §5.2–5.3 elongate / oblate / conservative spin limits | [`failure::failure_spin_sq`], [`failure::spin_limit_period_h`], [`failure::spin_limit_curve`], [`failure::ellipsoid_spin_limit_period_h`] |
 //! | §5.3 shape ratio 3(1+sinφ)/(3+sinφ); §6 "factor 0.8 and 0.7" | [`failure::shape_ratio_elongate_over_oblate`], [`failure::strength_reduction_factor`] |
 //! | §6.1 binary escape cut-off (criterion not stated in the paper; see [`failure::ESCAPE_RATIO`]) | [`failure::escape_cutoff_diameter_m`], [`failure::implied_escape_ratio`] |
 //! | §6.4 2008 TC3 required strength | [`failure::required_strength_pa`] |

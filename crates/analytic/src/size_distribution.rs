@@ -283,7 +283,7 @@ pub fn largest_grain_radius_m(
 }
 
 /// Inputs of the §2.3 worked numbers; `Default` holds the values the paper quotes.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Section23Inputs {
     /// r1 of the Itokawa-motivated example (paper: 20 m).
     pub max_radius_m: f64,
