@@ -56,15 +56,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             dashed: true,
         },
     ];
-    for (i, tau) in [0.001, 0.1, 4.5].into_iter().enumerate() {
+    let greys = [
+        palette::Rgb(50, 50, 50),
+        palette::Rgb(115, 115, 115),
+        palette::Rgb(170, 170, 170),
+    ];
+    let taus = [(0.001, "1 Myr"), (0.1, "100 Myr"), (4.5, "4.5 Gyr")];
+    for ((tau_gyr, name), color) in taus.into_iter().zip(greys) {
         layers.push(Layer::Line {
-            label: if i == 0 {
-                "Damping time 1 Myr, 100 Myr, 4.5 Gyr".into()
-            } else {
-                String::new()
-            },
-            points: spin::damping_line(spin::PRAVEC2005_C, tau, d_min, d_max, 2),
-            color: palette::GUIDE,
+            label: format!("Tumbling damping time {name}"),
+            points: spin::damping_line(spin::PRAVEC2005_C, tau_gyr, d_min, d_max, 2),
+            color,
             dashed: false,
         });
     }

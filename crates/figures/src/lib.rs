@@ -398,8 +398,18 @@ fn draw_err<E: std::fmt::Debug>(e: E) -> FigureError {
 }
 
 fn draw_any<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Result<()> {
-    let (x0, x1) = fig.x.range;
-    let (y0, y1) = fig.y.range;
+    // Widen ranges by a relative 1e-9 so that ticks sitting exactly on a bound (e.g. a decade)
+    // survive plotters' floating-point key-point generation; invisible at any pixel size.
+    let widen = |(a, b): (f64, f64), log: bool| {
+        if log {
+            (a * (1.0 - 1e-9), b * (1.0 + 1e-9))
+        } else {
+            let e = (b - a) * 1e-9;
+            (a - e, b + e)
+        }
+    };
+    let (x0, x1) = widen(fig.x.range, fig.x.log);
+    let (y0, y1) = widen(fig.y.range, fig.y.log);
     match (fig.x.log, fig.y.log) {
         (false, false) => draw(root, fig, x0..x1, y0..y1),
         (true, false) => draw(root, fig, (x0..x1).log_scale(), y0..y1),
@@ -450,11 +460,13 @@ where
     let (w, h) = fig.size_px;
     // Font sizes scale with the image so a 1200 px and a 600 px figure look alike.
     let scale = f64::from(w.min(h)) / 700.0;
-    let px = |s: f64| (s * scale).round().max(8.0) as u32;
-    let title_font = (FONT, px(26.0)).into_font();
-    let label_font = (FONT, px(21.0)).into_font();
-    let tick_font = (FONT, px(17.0)).into_font();
-    let legend_font = (FONT, px(16.0)).into_font();
+    // Font sizes never go below 8 px; strokes and offsets never below 1 px.
+    let fs = |s: f64| (s * scale).round().max(8.0) as u32;
+    let px = |s: f64| (s * scale).round().max(1.0) as u32;
+    let title_font = (FONT, fs(26.0)).into_font();
+    let label_font = (FONT, fs(21.0)).into_font();
+    let tick_font = (FONT, fs(17.0)).into_font();
+    let legend_font = (FONT, fs(16.0)).into_font();
 
     let mut builder = ChartBuilder::on(root);
     builder
@@ -477,8 +489,8 @@ where
         .y_label_formatter(&|v| format_tick(*v))
         .x_labels(10)
         .y_labels(10)
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(205, 205, 205))
+        .light_line_style(RGBColor(242, 242, 242))
+        .bold_line_style(RGBColor(200, 200, 200))
         .axis_style(BLACK.stroke_width(1))
         .draw()
         .map_err(draw_err)?;
@@ -513,7 +525,7 @@ where
                 dashed,
                 ..
             } => {
-                let style = rgb(*color).stroke_width(px(2.2).max(1));
+                let style = rgb(*color).stroke_width(px(2.0));
                 let pieces = fig.clip_line(points);
                 let mut first = true;
                 let dash = (px(9.0), px(6.0));
@@ -536,11 +548,16 @@ where
                         let l = legend_px;
                         if *dashed {
                             ann.label(label).legend(move |(x, y)| {
-                                PathElement::new(vec![(x - l, y), (x + l / 2, y)], style)
+                                plotters::element::DashedPathElement::new(
+                                    vec![(x - 2 * l, y), (x + 3 * l, y)].into_iter(),
+                                    dash.0 / 2,
+                                    dash.1 / 2,
+                                    style,
+                                )
                             });
                         } else {
                             ann.label(label).legend(move |(x, y)| {
-                                PathElement::new(vec![(x - l, y), (x + 3 * l, y)], style)
+                                PathElement::new(vec![(x - 2 * l, y), (x + 3 * l, y)], style)
                             });
                         }
                     }
@@ -550,8 +567,8 @@ where
             Layer::Marker { point, color, .. } => {
                 let c = rgb(*color);
                 let r = px(7.0);
-                let ring = BLACK.stroke_width(px(2.0).max(1));
-                let font = (FONT, px(17.0)).into_font().color(&BLACK);
+                let ring = BLACK.stroke_width(px(1.5));
+                let font = (FONT, fs(17.0)).into_font().color(&BLACK);
                 let visible: Vec<(f64, f64)> = std::iter::once(*point)
                     .filter(|p| fig.visible(*p))
                     .collect();
