@@ -278,16 +278,281 @@ pub fn direct_accelerations_using(
     Ok(())
 }
 
-/// Self-gravity of one group (`targets == sources`), exact direct sum.
+/// Bodies per block of the symmetric self-gravity kernel (a multiple of `LANES`). Fixed, so
+/// the summation order never depends on the number of threads.
+const SELF_BLOCK: usize = 256;
+
+/// Per-block acceleration accumulators (without G), structure of arrays.
+#[derive(Clone, Debug)]
+struct BlockAcc {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// Tile (I, J), I ≠ J: every pair (i ∈ I, j ∈ J) once; `a_i += m_j w d`, `a_j −= m_i w d`
+/// with `w = 1/(r²+ε²)^{3/2}`. The `j` side is vectorised; `i` runs over the real bodies of
+/// block I in order, so each accumulator receives its terms in a fixed order.
+#[inline(always)]
+fn tile_generic(
+    bi: SoaSlices,
+    ni: usize,
+    bj: SoaSlices,
+    eps2: f64,
+    acc_i: &mut BlockAcc,
+    acc_j: &mut BlockAcc,
+) {
+    for i in 0..ni {
+        let (px, py, pz, mi) = (bi.x[i], bi.y[i], bi.z[i], bi.m[i]);
+        let mut ax = [0.0f64; LANES];
+        let mut ay = [0.0f64; LANES];
+        let mut az = [0.0f64; LANES];
+        let nc = bj.x.len() / LANES;
+        for c in 0..nc {
+            let r = c * LANES..(c + 1) * LANES;
+            let xc: &[f64; LANES] = bj.x[r.clone()].try_into().unwrap();
+            let yc: &[f64; LANES] = bj.y[r.clone()].try_into().unwrap();
+            let zc: &[f64; LANES] = bj.z[r.clone()].try_into().unwrap();
+            let mc: &[f64; LANES] = bj.m[r.clone()].try_into().unwrap();
+            let mut jx: [f64; LANES] = acc_j.x[r.clone()].try_into().unwrap();
+            let mut jy: [f64; LANES] = acc_j.y[r.clone()].try_into().unwrap();
+            let mut jz: [f64; LANES] = acc_j.z[r.clone()].try_into().unwrap();
+            for k in 0..LANES {
+                let dx = xc[k] - px;
+                let dy = yc[k] - py;
+                let dz = zc[k] - pz;
+                let r2 = dz.mul_add(dz, dy.mul_add(dy, dx.mul_add(dx, eps2)));
+                let inv = rsqrt(r2);
+                let w = inv * inv * inv;
+                let w = if r2 > 0.0 { w } else { 0.0 };
+                let wi = mc[k] * w;
+                let wj = -(mi * w);
+                ax[k] = wi.mul_add(dx, ax[k]);
+                ay[k] = wi.mul_add(dy, ay[k]);
+                az[k] = wi.mul_add(dz, az[k]);
+                jx[k] = wj.mul_add(dx, jx[k]);
+                jy[k] = wj.mul_add(dy, jy[k]);
+                jz[k] = wj.mul_add(dz, jz[k]);
+            }
+            acc_j.x[r.clone()].copy_from_slice(&jx);
+            acc_j.y[r.clone()].copy_from_slice(&jy);
+            acc_j.z[r].copy_from_slice(&jz);
+        }
+        acc_i.x[i] += reduce(&ax);
+        acc_i.y[i] += reduce(&ay);
+        acc_i.z[i] += reduce(&az);
+    }
+}
+
+/// Diagonal tile (I, I): each body of the block against all bodies of the block (the self
+/// term is removed by the zero-distance rule).
+#[inline(always)]
+fn diag_generic(b: SoaSlices, n: usize, eps2: f64, acc: &mut BlockAcc) {
+    for i in 0..n {
+        let a = sum_one_target(DVec3::new(b.x[i], b.y[i], b.z[i]), eps2, b);
+        acc.x[i] += a.x;
+        acc.y[i] += a.y;
+        acc.z[i] += a.z;
+    }
+}
+
+type TileFn = fn(SoaSlices, usize, SoaSlices, f64, &mut BlockAcc, &mut BlockAcc);
+type DiagFn = fn(SoaSlices, usize, f64, &mut BlockAcc);
+
+fn tile_portable(
+    bi: SoaSlices,
+    ni: usize,
+    bj: SoaSlices,
+    e: f64,
+    ai: &mut BlockAcc,
+    aj: &mut BlockAcc,
+) {
+    tile_generic(bi, ni, bj, e, ai, aj)
+}
+fn diag_portable(b: SoaSlices, n: usize, e: f64, a: &mut BlockAcc) {
+    diag_generic(b, n, e, a)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn tile_avx2(
+    bi: SoaSlices,
+    ni: usize,
+    bj: SoaSlices,
+    e: f64,
+    ai: &mut BlockAcc,
+    aj: &mut BlockAcc,
+) {
+    tile_generic(bi, ni, bj, e, ai, aj)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn diag_avx2(b: SoaSlices, n: usize, e: f64, a: &mut BlockAcc) {
+    diag_generic(b, n, e, a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn tile_avx512(
+    bi: SoaSlices,
+    ni: usize,
+    bj: SoaSlices,
+    e: f64,
+    ai: &mut BlockAcc,
+    aj: &mut BlockAcc,
+) {
+    tile_generic(bi, ni, bj, e, ai, aj)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn diag_avx512(b: SoaSlices, n: usize, e: f64, a: &mut BlockAcc) {
+    diag_generic(b, n, e, a)
+}
+
+fn self_fns(path: KernelPath) -> Result<(TileFn, DiagFn), GravityError> {
+    batch_fn(path)?; // availability check
+    Ok(match path.resolve() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: availability checked above.
+        KernelPath::Avx2Fma => (
+            |bi, ni, bj, e, ai, aj| unsafe { tile_avx2(bi, ni, bj, e, ai, aj) },
+            |b, n, e, a| unsafe { diag_avx2(b, n, e, a) },
+        ),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: availability checked above.
+        KernelPath::Avx512 => (
+            |bi, ni, bj, e, ai, aj| unsafe { tile_avx512(bi, ni, bj, e, ai, aj) },
+            |b, n, e, a| unsafe { diag_avx512(b, n, e, a) },
+        ),
+        _ => (tile_portable, diag_portable),
+    })
+}
+
+/// Round-robin ("circle method") schedule over `b` blocks: each round is a set of disjoint
+/// block pairs, and every unordered pair of distinct blocks appears in exactly one round.
+fn round_robin(b: usize) -> Vec<Vec<(usize, usize)>> {
+    let m = b + (b % 2); // add a dummy block when b is odd
+    let mut rounds = Vec::new();
+    for r in 0..m.saturating_sub(1) {
+        let mut round = Vec::new();
+        let mut push = |x: usize, y: usize| {
+            if x < b && y < b {
+                round.push((x.min(y), x.max(y)));
+            }
+        };
+        push(r, m - 1);
+        for k in 1..m / 2 {
+            push((r + k) % (m - 1), (r + m - 1 - k) % (m - 1));
+        }
+        rounds.push(round);
+    }
+    rounds
+}
+
+/// Self-gravity of one group (`targets == sources`), exact direct sum, visiting each
+/// unordered pair once (the force on `j` from `i` is minus the one on `i` from `j`, times
+/// the mass ratio), which halves the work compared with [`direct_accelerations`].
 ///
-/// Same physics as `direct_accelerations(sources.as_targets(), sources, ..)`.
+/// Same physics as `direct_accelerations(sources.as_targets(), sources, ..)`; the results
+/// differ only by rounding (a different, but equally fixed, summation order). Blocks of
+/// 256 bodies are paired in round-robin rounds whose tiles touch disjoint blocks, so the
+/// tiles of a round run in parallel without changing any accumulator's order of terms:
+/// bitwise independent of the thread count.
 pub fn direct_self_accelerations(
     sources: Sources,
     g: f64,
     softening_m: f64,
     out: &mut [DVec3],
 ) -> Result<(), GravityError> {
-    direct_accelerations(sources.as_targets(), sources, g, softening_m, out)
+    direct_self_accelerations_using(KernelPath::Auto, sources, g, softening_m, out)
+}
+
+/// [`direct_self_accelerations`] with an explicit kernel path (for tests and benchmarks).
+pub fn direct_self_accelerations_using(
+    path: KernelPath,
+    sources: Sources,
+    g: f64,
+    softening_m: f64,
+    out: &mut [DVec3],
+) -> Result<(), GravityError> {
+    use std::sync::Mutex;
+    check_g_softening(g, softening_m)?;
+    check_out(out.len(), sources.len())?;
+    let (tile, diag) = self_fns(path)?;
+    let n = sources.len();
+    let soa = Soa::from_sources(&sources);
+    let s = soa.slices();
+    let eps2 = softening_m * softening_m;
+    let nb = n.div_ceil(SELF_BLOCK);
+    let block = |b: usize| {
+        let a = b * SELF_BLOCK;
+        let e = ((b + 1) * SELF_BLOCK).min(s.x.len());
+        let sl = SoaSlices {
+            x: &s.x[a..e],
+            y: &s.y[a..e],
+            z: &s.z[a..e],
+            m: &s.m[a..e],
+        };
+        (sl, (n - a).min(SELF_BLOCK))
+    };
+    let accs: Vec<Mutex<BlockAcc>> = (0..nb)
+        .map(|b| {
+            let len = block(b).0.x.len();
+            Mutex::new(BlockAcc {
+                x: vec![0.0; len],
+                y: vec![0.0; len],
+                z: vec![0.0; len],
+            })
+        })
+        .collect();
+    (0..nb).into_par_iter().for_each(|b| {
+        let (sl, real) = block(b);
+        diag(sl, real, eps2, &mut accs[b].lock().unwrap());
+    });
+    for round in round_robin(nb) {
+        round.par_iter().for_each(|&(bi, bj)| {
+            let (si, ni) = block(bi);
+            let (sj, _) = block(bj);
+            // Tiles of one round touch disjoint blocks: these locks never contend.
+            let mut ai = accs[bi].lock().unwrap();
+            let mut aj = accs[bj].lock().unwrap();
+            tile(si, ni, sj, eps2, &mut ai, &mut aj);
+        });
+    }
+    for (b, acc) in accs.into_iter().enumerate() {
+        let acc = acc.into_inner().unwrap();
+        let a = b * SELF_BLOCK;
+        for (k, o) in out[a..(a + SELF_BLOCK).min(n)].iter_mut().enumerate() {
+            *o = g * DVec3::new(acc.x[k], acc.y[k], acc.z[k]);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_robin;
+
+    #[test]
+    fn round_robin_covers_every_pair_once_with_disjoint_rounds() {
+        for b in 0..12 {
+            let mut seen = vec![vec![0u32; b]; b];
+            for round in round_robin(b) {
+                let mut used = vec![false; b];
+                for (x, y) in round {
+                    assert!(x < y);
+                    assert!(!used[x] && !used[y], "block reused within a round");
+                    used[x] = true;
+                    used[y] = true;
+                    seen[x][y] += 1;
+                }
+            }
+            for x in 0..b {
+                for y in x + 1..b {
+                    assert_eq!(seen[x][y], 1, "b = {b}, pair ({x}, {y})");
+                }
+            }
+        }
+    }
 }
 
 /// Total gravitational potential energy (J) of the sources:

@@ -33,7 +33,7 @@ mod tree;
 
 pub use direct::{
     direct_accelerations, direct_accelerations_using, direct_potential, direct_self_accelerations,
-    kernel_name, KernelPath,
+    direct_self_accelerations_using, kernel_name, KernelPath,
 };
 pub use error::GravityError;
 pub use solver::{compute_accelerations, GravityConfig, GravityMode, GravitySolver};

@@ -1,6 +1,9 @@
 //! Mode selection and refresh-interval reuse of gravity accelerations.
 
-use crate::{check_g_softening, direct_accelerations, BarnesHut, GravityError, Sources, Targets};
+use crate::{
+    check_g_softening, direct_accelerations, direct_self_accelerations, BarnesHut, GravityError,
+    Sources, Targets,
+};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -72,6 +75,10 @@ impl GravityConfig {
 }
 
 /// Stateless: accelerations of `targets` due to `sources` in the given mode.
+///
+/// In `Direct` mode, when the target positions are exactly the source positions (one group's
+/// self-gravity, even if passed as separate copies) the symmetric
+/// [`direct_self_accelerations`] kernel is used: same physics, half the pair evaluations.
 pub fn compute_accelerations(
     mode: GravityMode,
     targets: Targets,
@@ -81,6 +88,9 @@ pub fn compute_accelerations(
     out: &mut [DVec3],
 ) -> Result<(), GravityError> {
     match mode {
+        GravityMode::Direct if targets.pos() == sources.pos() => {
+            direct_self_accelerations(sources, g, softening_m, out)
+        }
         GravityMode::Direct => direct_accelerations(targets, sources, g, softening_m, out),
         GravityMode::Tree { theta, leaf_size } => {
             BarnesHut::build(sources, leaf_size)?.accelerations(targets, theta, g, softening_m, out)
