@@ -377,11 +377,16 @@ impl<C: Sync> Dag<C> {
         } else {
             opts.targets.iter().cloned().collect()
         };
-        let multi = opts.interactive.then(MultiProgress::new);
-        let say = |line: String| {
-            if let Some(m) = &multi {
+        use std::io::IsTerminal;
+        let tty = std::io::stderr().is_terminal();
+        // Bars only on a terminal; summary lines always (CI logs read them).
+        let multi = (opts.interactive && tty).then(MultiProgress::new);
+        let say = |line: String| match &multi {
+            Some(m) => {
                 let _ = m.println(line);
             }
+            None if opts.interactive => eprintln!("{line}"),
+            None => {}
         };
 
         // stage → Ok(entry) | Err(reason it has no outputs)

@@ -5,4 +5,6 @@
 //! - [`config`]: the TOML configuration, validated with file/line/key errors;
 //! - [`stages`]: the paper's stages (analytic models, population, figures, report).
 pub mod cache;
+pub mod config;
 pub mod dag;
+pub mod stages;

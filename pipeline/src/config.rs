@@ -1,0 +1,619 @@
+//! The configuration: `configs/rubble.toml` (the paper's physical inputs, one section per stage
+//! family) and `configs/profiles/<name>.toml` (simulation fidelity). Both are parsed into typed
+//! structs that reject unknown keys; values are then range-checked. Every error names the file,
+//! the line and column where known, the key, and what is allowed.
+
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The paper's inputs. Each field's justification lives beside it in `configs/rubble.toml`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperConfig {
+    pub size_distribution: SizeDistributionConfig,
+    pub strength: StrengthConfig,
+    pub table1: Table1Config,
+    pub failure: FailureConfig,
+    pub population: PopulationConfig,
+    pub figures: FiguresConfig,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizeDistributionConfig {
+    pub largest_radius_m: f64,
+    pub smallest_radii_m: Vec<f64>,
+    pub n_largest: f64,
+    pub area_ratio_example: AreaRatioExample,
+    pub coating: Coating,
+    pub largest_grain: LargestGrain,
+    pub weight_fraction: WeightFraction,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaRatioExample {
+    pub largest_radius_m: f64,
+    pub smallest_radius_m: f64,
+    pub split_radius_m: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Coating {
+    pub boulder_size_m: f64,
+    pub grain_sizes_m: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LargestGrain {
+    pub asteroid_radius_m: f64,
+    pub smallest_radius_m: f64,
+    pub n_largest: f64,
+    pub packing_fraction: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightFraction {
+    pub exponents: Vec<f64>,
+    pub min_diameter_m: f64,
+    pub max_diameter_m: f64,
+    pub samples: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrengthConfig {
+    pub hamaker_n_per_m: f64,
+    pub coordination_number: f64,
+    pub packing_fraction: f64,
+    pub ideal_mean_radii_m: Vec<f64>,
+    pub s_yy_n_per_m: f64,
+    pub tension_fraction: f64,
+    pub projection_half_angle_deg: f64,
+    pub force_ratio: f64,
+    pub grain_diameters_m: Vec<f64>,
+    pub target_strength_pa: f64,
+    pub distribution_largest_radius_m: f64,
+    pub boulder_pair_radii_m: [f64; 2],
+    pub boulder_pair_mean_grain_radius_m: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table1Config {
+    pub bond_numbers: Vec<f64>,
+    pub boulder_radius_m: f64,
+    pub boulder_weight_n: f64,
+    pub aggregate_boulders: usize,
+    pub aggregate_grain_density_kg_m3: f64,
+    pub aggregate_packing_fraction: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailureConfig {
+    pub bulk_density_kg_m3: f64,
+    pub binary_bulk_density_kg_m3: f64,
+    pub friction_angle_deg: f64,
+    pub strengths: Vec<NamedStrength>,
+    pub binary_strengths: Vec<String>,
+    pub tumbler_strengths: Vec<String>,
+    pub min_diameter_m: f64,
+    pub max_diameter_m: f64,
+    pub samples: usize,
+    pub cutoff_strengths: Vec<String>,
+    pub test_ellipsoid_axes_m: [f64; 3],
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NamedStrength {
+    pub label: String,
+    pub pa: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationConfig {
+    pub manifest: String,
+    pub dataset: String,
+    pub min_quality: String,
+    pub tumbler_rule: String,
+    pub tumbler_max_diameter_km: f64,
+    pub tc3_designation: String,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiguresConfig {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub damping_times_gyr: Vec<f64>,
+}
+
+/// Simulation fidelity (`configs/profiles/<name>.toml`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileConfig {
+    pub profile: ProfileInfo,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileInfo {
+    pub description: String,
+}
+
+/// The loaded configuration with where it came from.
+#[derive(Clone, Debug)]
+pub struct Config {
+    pub profile_name: String,
+    pub paper_path: PathBuf,
+    pub profile_path: PathBuf,
+    pub paper: PaperConfig,
+    pub profile: ProfileConfig,
+    /// The repository root: relative data search paths start here.
+    pub root: PathBuf,
+}
+
+/// A configuration error, formatted `file:line:col: key: message`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    pub file: PathBuf,
+    pub line_col: Option<(usize, usize)>,
+    pub key: String,
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line_col {
+            write!(f, ":{l}:{c}")?;
+        }
+        if self.key.is_empty() {
+            write!(f, ": {}", self.message)
+        } else {
+            write!(f, ": `{}`: {}", self.key, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// Several errors at once, so a user fixes them in one go.
+#[derive(Debug)]
+pub struct ConfigErrors(pub Vec<ConfigError>);
+
+impl fmt::Display for ConfigErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "invalid configuration ({} problem(s)):", self.0.len())?;
+        for e in &self.0 {
+            writeln!(f, "  {e}")?;
+        }
+        write!(
+            f,
+            "nothing was run; the cache and output folders are untouched"
+        )
+    }
+}
+
+impl std::error::Error for ConfigErrors {}
+
+fn parse_typed<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String), ConfigErrors> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ConfigErrors(vec![ConfigError {
+            file: path.into(),
+            line_col: None,
+            key: String::new(),
+            message: format!("cannot read: {e}"),
+        }])
+    })?;
+    match toml::from_str::<T>(&text) {
+        Ok(v) => Ok((v, text)),
+        Err(e) => {
+            let line_col = e.span().map(|s| offset_to_line_col(&text, s.start));
+            Err(ConfigErrors(vec![ConfigError {
+                file: path.into(),
+                line_col,
+                key: String::new(),
+                message: e.message().to_string(),
+            }]))
+        }
+    }
+}
+
+fn offset_to_line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Best-effort line/column of a dotted key (`section.key`) in TOML text: the `key =` line after the
+/// `[section]` header.
+pub fn locate_key(text: &str, dotted: &str) -> Option<(usize, usize)> {
+    let (section, key) = match dotted.rsplit_once('.') {
+        Some((s, k)) => (s, k),
+        None => ("", dotted),
+    };
+    let key = key.split('[').next().unwrap_or(key);
+    let mut in_section = section.is_empty();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            let name = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim();
+            in_section = name == section;
+            continue;
+        }
+        if in_section {
+            let lhs = t.split('=').next().unwrap_or("").trim();
+            if t.contains('=') && lhs == key {
+                return Some((i + 1, line.len() - t.len() + 1));
+            }
+        }
+    }
+    None
+}
+
+/// Collects range violations with their locations.
+struct Checker<'a> {
+    file: &'a Path,
+    text: &'a str,
+    errors: Vec<ConfigError>,
+}
+
+impl Checker<'_> {
+    fn fail(&mut self, key: &str, message: String) {
+        self.errors.push(ConfigError {
+            file: self.file.into(),
+            line_col: locate_key(self.text, key),
+            key: key.into(),
+            message,
+        });
+    }
+    fn positive(&mut self, key: &str, v: f64) {
+        if !(v > 0.0 && v.is_finite()) {
+            self.fail(key, format!("is {v}; must be a finite number > 0"));
+        }
+    }
+    fn non_negative(&mut self, key: &str, v: f64) {
+        if !(v >= 0.0 && v.is_finite()) {
+            self.fail(key, format!("is {v}; must be a finite number ≥ 0"));
+        }
+    }
+    fn within(&mut self, key: &str, v: f64, lo: f64, hi: f64, what: &str) {
+        if !(v >= lo && v <= hi) {
+            self.fail(key, format!("is {v}; must be in [{lo}, {hi}] ({what})"));
+        }
+    }
+    fn fraction(&mut self, key: &str, v: f64) {
+        if !(v > 0.0 && v <= 1.0) {
+            self.fail(key, format!("is {v}; must be in (0, 1]"));
+        }
+    }
+    fn all_positive(&mut self, key: &str, vs: &[f64]) {
+        if vs.is_empty() {
+            self.fail(key, "must list at least one value".into());
+        }
+        for (i, v) in vs.iter().enumerate() {
+            if !(*v > 0.0 && v.is_finite()) {
+                self.fail(
+                    key,
+                    format!("entry {i} is {v}; every entry must be a finite number > 0"),
+                );
+            }
+        }
+    }
+    fn at_most(&mut self, key: &str, v: f64, other_key: &str, other: f64) {
+        if v > other {
+            self.fail(key, format!("is {v}; must be ≤ `{other_key}` = {other}"));
+        }
+    }
+    fn less(&mut self, key: &str, v: f64, other_key: &str, other: f64) {
+        if v >= other {
+            self.fail(key, format!("is {v}; must be < `{other_key}` = {other}"));
+        }
+    }
+    fn samples(&mut self, key: &str, n: usize) {
+        if !(2..=100_000).contains(&n) {
+            self.fail(key, format!("is {n}; must be in [2, 100000]"));
+        }
+    }
+}
+
+impl PaperConfig {
+    fn check(&self, c: &mut Checker) {
+        let s = &self.size_distribution;
+        c.positive("size_distribution.largest_radius_m", s.largest_radius_m);
+        c.all_positive("size_distribution.smallest_radii_m", &s.smallest_radii_m);
+        for r0 in &s.smallest_radii_m {
+            c.at_most(
+                "size_distribution.smallest_radii_m",
+                *r0,
+                "size_distribution.largest_radius_m",
+                s.largest_radius_m,
+            );
+        }
+        c.positive("size_distribution.n_largest", s.n_largest);
+        let a = &s.area_ratio_example;
+        c.positive(
+            "size_distribution.area_ratio_example.smallest_radius_m",
+            a.smallest_radius_m,
+        );
+        c.at_most(
+            "size_distribution.area_ratio_example.smallest_radius_m",
+            a.smallest_radius_m,
+            "largest_radius_m",
+            a.largest_radius_m,
+        );
+        c.within(
+            "size_distribution.area_ratio_example.split_radius_m",
+            a.split_radius_m,
+            a.smallest_radius_m,
+            a.largest_radius_m,
+            "between the smallest and largest radius",
+        );
+        c.positive(
+            "size_distribution.coating.boulder_size_m",
+            s.coating.boulder_size_m,
+        );
+        c.all_positive(
+            "size_distribution.coating.grain_sizes_m",
+            &s.coating.grain_sizes_m,
+        );
+        let l = &s.largest_grain;
+        c.positive(
+            "size_distribution.largest_grain.asteroid_radius_m",
+            l.asteroid_radius_m,
+        );
+        c.positive(
+            "size_distribution.largest_grain.smallest_radius_m",
+            l.smallest_radius_m,
+        );
+        c.less(
+            "size_distribution.largest_grain.smallest_radius_m",
+            l.smallest_radius_m,
+            "asteroid_radius_m",
+            l.asteroid_radius_m,
+        );
+        c.positive("size_distribution.largest_grain.n_largest", l.n_largest);
+        c.fraction(
+            "size_distribution.largest_grain.packing_fraction",
+            l.packing_fraction,
+        );
+        let w = &s.weight_fraction;
+        c.all_positive("size_distribution.weight_fraction.exponents", &w.exponents);
+        c.positive(
+            "size_distribution.weight_fraction.min_diameter_m",
+            w.min_diameter_m,
+        );
+        c.less(
+            "size_distribution.weight_fraction.min_diameter_m",
+            w.min_diameter_m,
+            "max_diameter_m",
+            w.max_diameter_m,
+        );
+        c.samples("size_distribution.weight_fraction.samples", w.samples);
+
+        let st = &self.strength;
+        c.positive("strength.hamaker_n_per_m", st.hamaker_n_per_m);
+        c.positive("strength.coordination_number", st.coordination_number);
+        c.fraction("strength.packing_fraction", st.packing_fraction);
+        c.all_positive("strength.ideal_mean_radii_m", &st.ideal_mean_radii_m);
+        c.positive("strength.s_yy_n_per_m", st.s_yy_n_per_m);
+        c.fraction("strength.tension_fraction", st.tension_fraction);
+        c.within(
+            "strength.projection_half_angle_deg",
+            st.projection_half_angle_deg,
+            0.0,
+            90.0,
+            "degrees",
+        );
+        c.positive("strength.force_ratio", st.force_ratio);
+        c.all_positive("strength.grain_diameters_m", &st.grain_diameters_m);
+        c.positive("strength.target_strength_pa", st.target_strength_pa);
+        c.positive(
+            "strength.distribution_largest_radius_m",
+            st.distribution_largest_radius_m,
+        );
+        c.all_positive("strength.boulder_pair_radii_m", &st.boulder_pair_radii_m);
+        c.positive(
+            "strength.boulder_pair_mean_grain_radius_m",
+            st.boulder_pair_mean_grain_radius_m,
+        );
+
+        let t = &self.table1;
+        c.all_positive("table1.bond_numbers", &t.bond_numbers);
+        c.positive("table1.boulder_radius_m", t.boulder_radius_m);
+        c.positive("table1.boulder_weight_n", t.boulder_weight_n);
+        if t.aggregate_boulders == 0 {
+            c.fail("table1.aggregate_boulders", "is 0; must be ≥ 1".into());
+        }
+        c.positive(
+            "table1.aggregate_grain_density_kg_m3",
+            t.aggregate_grain_density_kg_m3,
+        );
+        c.fraction(
+            "table1.aggregate_packing_fraction",
+            t.aggregate_packing_fraction,
+        );
+
+        let f = &self.failure;
+        c.positive("failure.bulk_density_kg_m3", f.bulk_density_kg_m3);
+        c.positive(
+            "failure.binary_bulk_density_kg_m3",
+            f.binary_bulk_density_kg_m3,
+        );
+        c.within(
+            "failure.friction_angle_deg",
+            f.friction_angle_deg,
+            0.0,
+            90.0,
+            "degrees",
+        );
+        if f.strengths.is_empty() {
+            c.fail(
+                "failure.strengths",
+                "must list at least one strength".into(),
+            );
+        }
+        for s in &f.strengths {
+            c.non_negative("failure.strengths", s.pa);
+        }
+        let labels: Vec<&str> = f.strengths.iter().map(|s| s.label.as_str()).collect();
+        for (key, list) in [
+            ("failure.binary_strengths", &f.binary_strengths),
+            ("failure.tumbler_strengths", &f.tumbler_strengths),
+            ("failure.cutoff_strengths", &f.cutoff_strengths),
+        ] {
+            for l in list {
+                if !labels.contains(&l.as_str()) {
+                    c.fail(
+                        key,
+                        format!(
+                            "names `{l}`, which is not a label in `failure.strengths` (labels: {})",
+                            labels.join(", ")
+                        ),
+                    );
+                }
+            }
+        }
+        c.positive("failure.min_diameter_m", f.min_diameter_m);
+        c.less(
+            "failure.min_diameter_m",
+            f.min_diameter_m,
+            "failure.max_diameter_m",
+            f.max_diameter_m,
+        );
+        c.samples("failure.samples", f.samples);
+        c.all_positive("failure.test_ellipsoid_axes_m", &f.test_ellipsoid_axes_m);
+        let [a, b, g] = f.test_ellipsoid_axes_m;
+        if !(a >= b && b >= g) {
+            c.fail(
+                "failure.test_ellipsoid_axes_m",
+                format!("is [{a}, {b}, {g}]; must be ordered α ≥ β ≥ γ"),
+            );
+        }
+
+        let p = &self.population;
+        if rubble_population::Quality::parse(&p.min_quality).is_none() {
+            c.fail("population.min_quality", format!("is `{}`; must be an LCDB U code such as \"1\", \"2-\", \"2\", \"2+\", \"3-\", \"3\"", p.min_quality));
+        }
+        if !["detected", "include_suspected"].contains(&p.tumbler_rule.as_str()) {
+            c.fail(
+                "population.tumbler_rule",
+                format!(
+                    "is `{}`; allowed: detected, include_suspected",
+                    p.tumbler_rule
+                ),
+            );
+        }
+        c.positive(
+            "population.tumbler_max_diameter_km",
+            p.tumbler_max_diameter_km,
+        );
+
+        let g = &self.figures;
+        if !(200..=8000).contains(&g.width_px) {
+            c.fail(
+                "figures.width_px",
+                format!("is {}; must be in [200, 8000]", g.width_px),
+            );
+        }
+        if !(200..=8000).contains(&g.height_px) {
+            c.fail(
+                "figures.height_px",
+                format!("is {}; must be in [200, 8000]", g.height_px),
+            );
+        }
+        c.all_positive("figures.damping_times_gyr", &g.damping_times_gyr);
+    }
+}
+
+impl Config {
+    /// Loads `configs/rubble.toml` and `configs/profiles/<profile>.toml` under `root`.
+    pub fn load(root: &Path, profile: &str) -> Result<Config, ConfigErrors> {
+        let paper_path = root.join("configs/rubble.toml");
+        let profile_path = root
+            .join("configs/profiles")
+            .join(format!("{profile}.toml"));
+        Self::load_files(root, profile, &paper_path, &profile_path)
+    }
+
+    pub fn load_files(
+        root: &Path,
+        profile: &str,
+        paper_path: &Path,
+        profile_path: &Path,
+    ) -> Result<Config, ConfigErrors> {
+        if !profile_path.exists() {
+            let dir = profile_path.parent().unwrap_or(Path::new("."));
+            let mut known: Vec<String> = std::fs::read_dir(dir)
+                .map(|d| {
+                    d.filter_map(|e| e.ok())
+                        .filter_map(|e| {
+                            e.file_name()
+                                .to_str()?
+                                .strip_suffix(".toml")
+                                .map(String::from)
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            known.sort();
+            return Err(ConfigErrors(vec![ConfigError {
+                file: profile_path.into(),
+                line_col: None,
+                key: "--profile".into(),
+                message: format!(
+                    "unknown profile `{profile}`; available: {}",
+                    known.join(", ")
+                ),
+            }]));
+        }
+        let (paper, paper_text) = parse_typed::<PaperConfig>(paper_path)?;
+        let (profile_cfg, _) = parse_typed::<ProfileConfig>(profile_path)?;
+        let mut c = Checker {
+            file: paper_path,
+            text: &paper_text,
+            errors: vec![],
+        };
+        paper.check(&mut c);
+        if !c.errors.is_empty() {
+            return Err(ConfigErrors(c.errors));
+        }
+        Ok(Config {
+            profile_name: profile.into(),
+            paper_path: paper_path.into(),
+            profile_path: profile_path.into(),
+            paper,
+            profile: profile_cfg,
+            root: root.into(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locates_keys_in_sections() {
+        let t = "[a]\nx = 1\n[b]\n  x = 2\ny=3\n";
+        assert_eq!(locate_key(t, "a.x"), Some((2, 1)));
+        assert_eq!(locate_key(t, "b.x"), Some((4, 3)));
+        assert_eq!(locate_key(t, "b.y"), Some((5, 1)));
+        assert_eq!(locate_key(t, "b.z"), None);
+    }
+}

@@ -1,0 +1,134 @@
+//! The paper's stages and the data resolver. To add a stage: write `fn(&StageInput) ->
+//! Result<Outputs>` in a module here, then register it in [`paper_dag`] with the projection of the
+//! config it reads (only what it reads: that projection is its cache key), its upstream stages and
+//! its data files. Bump its version when its semantics change.
+
+pub mod analytic;
+pub mod figures;
+pub mod population;
+pub mod report;
+
+use crate::config::Config;
+use crate::dag::{Dag, DataResolver, Outputs, Stage};
+use anyhow::Result;
+use rubble_population::Manifest;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// `values.json`: the numbers a stage produced (read by the report and the snapshots).
+pub(crate) fn json_output(values: Value) -> Outputs {
+    let mut bytes = serde_json::to_vec_pretty(&values).expect("values serialise");
+    bytes.push(b'\n');
+    Outputs::from([("values.json".to_string(), bytes)])
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> Value {
+    serde_json::to_value(v).expect("config sections serialise")
+}
+
+/// The DAG of the paper, in reading order.
+pub fn paper_dag() -> Result<Dag<Config>> {
+    Dag::new(vec![
+        Stage::new(
+            "size_distribution",
+            1,
+            "Appendix + §2.3: 1/d³ size-distribution numbers, Fig. 2 curves",
+            |c: &Config| to_json(&c.paper.size_distribution),
+            analytic::size_distribution,
+        ),
+        Stage::new(
+            "strength",
+            1,
+            "§3.2, §4.3, §6: ideal and corrected strength laws, grain-size predictions",
+            |c: &Config| to_json(&c.paper.strength),
+            analytic::strength,
+        ),
+        Stage::new(
+            "table1",
+            1,
+            "§4.4.2 Table 1: Bond number, cohesive force, mean grain radius",
+            |c: &Config| json!({"table1": c.paper.table1, "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m}),
+            analytic::table1,
+        ),
+        Stage::new(
+            "failure",
+            1,
+            "§5–6.1: ellipsoid gravity, Drucker–Prager spin limits, escape cut-offs",
+            |c: &Config| json!({"failure": c.paper.failure}),
+            analytic::failure,
+        ),
+        Stage::new(
+            "population",
+            2,
+            "LCDB spin/size selections, counts, 2008 TC3 strength",
+            |c: &Config| {
+                json!({"population": c.paper.population,
+                       "bulk_density_kg_m3": c.paper.failure.bulk_density_kg_m3})
+            },
+            population::population,
+        )
+        .deps(&["failure"])
+        .data(&["lcdb_summary"]),
+        Stage::new(
+            "fig_size_distribution",
+            1,
+            "Fig. 2: ideal cumulative weight fractions",
+            |c: &Config| to_json(&c.paper.figures),
+            figures::fig_size_distribution,
+        )
+        .deps(&["size_distribution"]),
+        Stage::new(
+            "fig_population",
+            1,
+            "Figs. 1, 12, 13, 14: spin/size populations with strength curves",
+            |c: &Config| {
+                json!({"figures": c.paper.figures,
+                       "binary_strengths": c.paper.failure.binary_strengths,
+                       "tumbler_strengths": c.paper.failure.tumbler_strengths})
+            },
+            figures::fig_population,
+        )
+        .deps(&["population", "failure"]),
+        Stage::new(
+            "report",
+            1,
+            "REPORT.md: every reproduced number beside the paper's, and every figure",
+            |c: &Config| report::params(c),
+            report::report,
+        )
+        .deps(&[
+            "size_distribution",
+            "strength",
+            "table1",
+            "failure",
+            "fig_size_distribution",
+        ])
+        .optional_deps(&["population", "fig_population"]),
+    ])
+}
+
+/// Resolves data entries through the data manifest named in the config.
+pub struct ManifestResolver {
+    manifest: std::result::Result<Manifest, String>,
+    root: PathBuf,
+}
+
+impl ManifestResolver {
+    pub fn new(config: &Config) -> Result<Self> {
+        let path = config.root.join(&config.paper.population.manifest);
+        // A broken manifest fails only the stages that need data, like a missing file.
+        let manifest = Manifest::load(&path).map_err(|e| format!("{}: {e}", path.display()));
+        Ok(ManifestResolver {
+            manifest,
+            root: config.root.clone(),
+        })
+    }
+}
+
+impl DataResolver for ManifestResolver {
+    fn resolve(&self, name: &str) -> Result<(PathBuf, String)> {
+        let m = self.manifest.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let f = m.locate(name, &self.root)?;
+        Ok((f.path, f.sha256))
+    }
+}
