@@ -124,7 +124,7 @@ impl Axis {
             v
         }
     }
-    fn from_space(&self, u: f64) -> f64 {
+    fn space_to_value(&self, u: f64) -> f64 {
         if self.log {
             10f64.powf(u)
         } else {
@@ -256,7 +256,7 @@ impl Figure {
                 && (!self.y.log || p.1 > 0.0)
         };
         let to = |p: (f64, f64)| (self.x.to_space(p.0), self.y.to_space(p.1));
-        let from = |u: (f64, f64)| (self.x.from_space(u.0), self.y.from_space(u.1));
+        let from = |u: (f64, f64)| (self.x.space_to_value(u.0), self.y.space_to_value(u.1));
         let lo = to((self.x.range.0, self.y.range.0));
         let hi = to((self.x.range.1, self.y.range.1));
         let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
@@ -459,7 +459,8 @@ where
     root.fill(&WHITE).map_err(draw_err)?;
     let (w, h) = fig.size_px;
     // Font sizes scale with the image so a 1200 px and a 600 px figure look alike.
-    let scale = f64::from(w.min(h)) / 700.0;
+    // Below ~500 px the scale is floored so text stays legible.
+    let scale = (f64::from(w.min(h)) / 700.0).max(0.75);
     // Font sizes never go below 8 px; strokes and offsets never below 1 px.
     let fs = |s: f64| (s * scale).round().max(8.0) as u32;
     let px = |s: f64| (s * scale).round().max(1.0) as u32;
@@ -549,7 +550,7 @@ where
                         if *dashed {
                             ann.label(label).legend(move |(x, y)| {
                                 plotters::element::DashedPathElement::new(
-                                    vec![(x - 2 * l, y), (x + 3 * l, y)].into_iter(),
+                                    vec![(x - 2 * l, y), (x + 3 * l, y)],
                                     dash.0 / 2,
                                     dash.1 / 2,
                                     style,

@@ -4,6 +4,10 @@
 //! project records *which* bytes it expects (sha256 + size) and *where* to look for them, and
 //! refuses to run on anything else. Every error message says what to download and where to put it.
 
+// Errors carry every tried path and the download text so messages are self-explanatory; they
+// are returned once per run, so their size does not matter.
+#![allow(clippy::result_large_err)]
+
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufReader, Read};
