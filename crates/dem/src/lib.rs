@@ -33,3 +33,6 @@ pub use sim::{
 };
 pub use terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp};
 pub use walls::{Wall, WallShape};
+pub mod io;
+pub mod scene;
+pub use scene::{run_scene, Progress, RunSummary, Scene};

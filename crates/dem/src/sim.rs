@@ -511,8 +511,18 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
             });
         }
         if let Some(b) = &pbc {
+            // Largest pair cutoff of a big body against a grid body. Two "big" bodies (radius >
+            // 3 x median, e.g. the paper's boulders in a 1.5 m box) are assumed never to touch
+            // across a periodic face, otherwise the paper's own box would be refused.
             let rmax = bodies.radius.iter().cloned().fold(0.0, f64::max);
-            let cut = 2.0 * rmax + law.range_m() + skin_m;
+            let mut sorted = bodies.radius.clone();
+            sorted.sort_by(|a, b| a.total_cmp(b));
+            let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+            let rgrid = sorted
+                .iter()
+                .filter(|&&r| r <= 3.0 * median)
+                .fold(0.0f64, |a, &r| a.max(r));
+            let cut = rmax + rgrid + law.range_m() + skin_m;
             let l = b.len();
             for k in 0..3 {
                 if b.periodic[k] && l[k] < 2.0 * cut {
