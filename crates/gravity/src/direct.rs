@@ -528,33 +528,6 @@ pub fn direct_self_accelerations_using(
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::round_robin;
-
-    #[test]
-    fn round_robin_covers_every_pair_once_with_disjoint_rounds() {
-        for b in 0..12 {
-            let mut seen = vec![vec![0u32; b]; b];
-            for round in round_robin(b) {
-                let mut used = vec![false; b];
-                for (x, y) in round {
-                    assert!(x < y);
-                    assert!(!used[x] && !used[y], "block reused within a round");
-                    used[x] = true;
-                    used[y] = true;
-                    seen[x][y] += 1;
-                }
-            }
-            for x in 0..b {
-                for y in x + 1..b {
-                    assert_eq!(seen[x][y], 1, "b = {b}, pair ({x}, {y})");
-                }
-            }
-        }
-    }
-}
-
 /// Total gravitational potential energy (J) of the sources:
 /// `U = −G Σ_{i<j} m_i m_j / sqrt(|x_i − x_j|² + ε²)`, with exactly coincident pairs skipped
 /// when ε = 0 (matching the force). Computed with exact `sqrt` and division in f64; the
@@ -578,4 +551,31 @@ pub fn direct_potential(sources: Sources, g: f64, softening_m: f64) -> Result<f6
         })
         .collect();
     Ok(-g * rows.iter().sum::<f64>())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_robin;
+
+    #[test]
+    fn round_robin_covers_every_pair_once_with_disjoint_rounds() {
+        for b in 0..12 {
+            let mut seen = vec![vec![0u32; b]; b];
+            for round in round_robin(b) {
+                let mut used = vec![false; b];
+                for (x, y) in round {
+                    assert!(x < y);
+                    assert!(!used[x] && !used[y], "block reused within a round");
+                    used[x] = true;
+                    used[y] = true;
+                    seen[x][y] += 1;
+                }
+            }
+            for (x, row) in seen.iter().enumerate() {
+                for (y, &count) in row.iter().enumerate().skip(x + 1) {
+                    assert_eq!(count, 1, "b = {b}, pair ({x}, {y})");
+                }
+            }
+        }
+    }
 }
