@@ -7,15 +7,15 @@
 //! accepting it. Accepted cells contribute their monopole and traceless quadrupole about the
 //! centre of mass; leaves that are not accepted are summed exactly with the direct kernel.
 
-use crate::direct::{batch_fn, rsqrt, sum_one_target, KernelPath, Soa};
+use crate::direct::{batch_fn, reduce, rsqrt, sum_one_target, KernelPath, Soa, LANES};
 use crate::{check_g_softening, check_out, GravityError, Sources, Targets};
 use glam::DVec3;
 use rayon::prelude::*;
 
 /// Depth at which subdivision stops whatever the occupancy (guards coincident points).
 const MAX_DEPTH: u32 = 40;
-/// Targets handed to one rayon task.
-const TARGET_CHUNK: usize = 16;
+/// Targets that share one tree walk (a Morton-ordered run of nearby targets).
+const GROUP_SIZE: usize = 32;
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
@@ -246,11 +246,25 @@ impl BarnesHut {
             out.fill(DVec3::ZERO);
             return Ok(());
         }
-        out.par_chunks_mut(TARGET_CHUNK)
-            .zip(targets.pos().par_chunks(TARGET_CHUNK))
-            .for_each_init(Scratch::default, |scr, (o, t)| {
-                walk(self, t, inv_theta, eps2, g, o, scr)
-            });
+        // Targets are walked in spatially compact groups (Morton order) that share one
+        // interaction list; the grouping depends only on the target positions.
+        let pos = targets.pos();
+        let order = morton_order(pos);
+        let groups: Vec<&[u32]> = order.chunks(GROUP_SIZE).collect();
+        let results: Vec<Vec<DVec3>> = groups
+            .par_iter()
+            .map_init(Scratch::default, |scr, idx| {
+                let pts: Vec<DVec3> = idx.iter().map(|&i| pos[i as usize]).collect();
+                let mut o = vec![DVec3::ZERO; pts.len()];
+                walk(self, &pts, inv_theta, eps2, g, &mut o, scr);
+                o
+            })
+            .collect();
+        for (idx, r) in groups.iter().zip(results) {
+            for (&i, a) in idx.iter().zip(r) {
+                out[i as usize] = a;
+            }
+        }
         Ok(())
     }
 }
@@ -287,11 +301,79 @@ fn add_point_quad(q: &mut [f64; 6], d: DVec3, m: f64) {
     q[5] += m * 3.0 * d.y * d.z;
 }
 
+/// Target indices sorted by Morton key (ties by index), so consecutive runs are compact.
+fn morton_order(pos: &[DVec3]) -> Vec<u32> {
+    let (lo, hi) = pos.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let scale = ((1u64 << 21) - 1) as f64 / (hi - lo).max_element().max(f64::MIN_POSITIVE);
+    let spread = |v: u64| {
+        let mut x = v & 0x1F_FFFF;
+        x = (x | (x << 32)) & 0x1F_0000_0000_FFFF;
+        x = (x | (x << 16)) & 0x1F_0000_FF00_00FF;
+        x = (x | (x << 8)) & 0x100F_00F0_0F00_F00F;
+        x = (x | (x << 4)) & 0x10C3_0C30_C30C_30C3;
+        x = (x | (x << 2)) & 0x1249_2492_4924_9249;
+        x
+    };
+    let mut keyed: Vec<(u64, u32)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let q = (*p - lo) * scale;
+            let key = spread(q.x as u64) | (spread(q.y as u64) << 1) | (spread(q.z as u64) << 2);
+            (key, i as u32)
+        })
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Accepted cells gathered for one group, structure of arrays padded to `LANES`.
+#[derive(Default)]
+struct CellList {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    m: Vec<f64>,
+    q: [Vec<f64>; 6],
+}
+
+impl CellList {
+    fn clear(&mut self) {
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.m] {
+            v.clear();
+        }
+        for v in &mut self.q {
+            v.clear();
+        }
+    }
+
+    fn push(&mut self, com: DVec3, m: f64, q: &[f64; 6]) {
+        self.x.push(com.x);
+        self.y.push(com.y);
+        self.z.push(com.z);
+        self.m.push(m);
+        for (v, &qk) in self.q.iter_mut().zip(q) {
+            v.push(qk);
+        }
+    }
+
+    /// Pads with massless cells, which the kernel masks out.
+    fn pad(&mut self) {
+        while !self.x.len().is_multiple_of(LANES) {
+            self.push(DVec3::splat(1e300), 0.0, &[0.0; 6]);
+        }
+    }
+}
+
 /// Per-task reusable buffers.
 #[derive(Default)]
 struct Scratch {
     stack: Vec<u32>,
     leaf_soa: Soa,
+    cells: CellList,
 }
 
 type WalkFn = fn(&BarnesHut, &[DVec3], f64, f64, f64, &mut [DVec3], &mut Scratch);
@@ -348,8 +430,10 @@ fn walk_avx512(
     walk_generic(t, p, it, e, g, o, s)
 }
 
-/// Walks the tree once per target; cell terms are accumulated in traversal order (fixed
-/// depth-first order), leaf particles are gathered and summed with the direct kernel.
+/// One depth-first walk for a group of targets: a cell is accepted only if the criterion
+/// holds for the *nearest point of the group's bounding box* (so for every target in it);
+/// otherwise leaves are gathered for exact summation. Then every target sums the shared
+/// lists in list order.
 #[inline(always)]
 fn walk_generic(
     tree: &BarnesHut,
@@ -361,56 +445,91 @@ fn walk_generic(
     scr: &mut Scratch,
 ) {
     let nodes = &tree.nodes;
-    for (o, &p) in out.iter_mut().zip(targets) {
-        scr.stack.clear();
-        scr.stack.push(0);
-        scr.leaf_soa.clear();
-        let mut cells = [DVec3::ZERO; 1];
-        while let Some(ni) = scr.stack.pop() {
-            let n = &nodes[ni as usize];
-            if n.mass == 0.0 {
-                continue;
-            }
-            let d = n.com - p;
-            let r2 = d.length_squared();
-            let open = n.side.mul_add(inv_theta, n.delta);
-            if open * open < r2 {
-                cells[0] += cell_term(n, d, r2, eps2);
-            } else if n.leaf {
-                let (a, b) = (n.start as usize, n.end as usize);
-                let s = &tree.soa;
-                scr.leaf_soa.x.extend_from_slice(&s.x[a..b]);
-                scr.leaf_soa.y.extend_from_slice(&s.y[a..b]);
-                scr.leaf_soa.z.extend_from_slice(&s.z[a..b]);
-                scr.leaf_soa.m.extend_from_slice(&s.m[a..b]);
-            } else {
-                // Push in reverse so children are visited in octant order.
-                for c in (n.start..n.end).rev() {
-                    scr.stack.push(c);
-                }
+    let (lo, hi) = targets.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    scr.stack.clear();
+    scr.stack.push(0);
+    scr.leaf_soa.clear();
+    scr.cells.clear();
+    while let Some(ni) = scr.stack.pop() {
+        let n = &nodes[ni as usize];
+        if n.mass == 0.0 {
+            continue;
+        }
+        // Squared distance from the centre of mass to the group's bounding box.
+        let gap = (lo - n.com).max(n.com - hi).max(DVec3::ZERO);
+        let r2 = gap.length_squared();
+        let open = n.side.mul_add(inv_theta, n.delta);
+        if open * open < r2 {
+            scr.cells.push(n.com, n.mass, &n.quad);
+        } else if n.leaf {
+            let (a, b) = (n.start as usize, n.end as usize);
+            let s = &tree.soa;
+            scr.leaf_soa.x.extend_from_slice(&s.x[a..b]);
+            scr.leaf_soa.y.extend_from_slice(&s.y[a..b]);
+            scr.leaf_soa.z.extend_from_slice(&s.z[a..b]);
+            scr.leaf_soa.m.extend_from_slice(&s.m[a..b]);
+        } else {
+            // Push in reverse so children are visited in octant order.
+            for c in (n.start..n.end).rev() {
+                scr.stack.push(c);
             }
         }
-        scr.leaf_soa.pad();
+    }
+    scr.leaf_soa.pad();
+    scr.cells.pad();
+    for (o, &p) in out.iter_mut().zip(targets) {
         let pp = sum_one_target(p, eps2, scr.leaf_soa.slices());
-        *o = g * (cells[0] + pp);
+        let pc = sum_cells(p, eps2, &scr.cells);
+        *o = g * (pc + pp);
     }
 }
 
-/// Monopole (softened) + quadrupole acceleration of a cell, without G; `d = com − target`.
-/// a = M d / (r²+ε²)^{3/2} − Q d / r⁵ + (5/2) (dᵀ Q d) d / r⁷.
+/// Σ over accepted cells of monopole (softened) + quadrupole accelerations, without G:
+/// a = M d / (r²+ε²)^{3/2} − Q d / r⁵ + (5/2) (dᵀ Q d) d / r⁷, with d = com − target.
+/// Same lane/reduction structure as the particle kernel.
 #[inline(always)]
-fn cell_term(n: &Node, d: DVec3, r2: f64, eps2: f64) -> DVec3 {
-    let inv_s = rsqrt(r2 + eps2);
-    let mono = n.mass * (inv_s * inv_s * inv_s);
-    let inv = rsqrt(r2);
-    let inv2 = inv * inv;
-    let inv5 = inv2 * inv2 * inv;
-    let q = &n.quad;
-    let qd = DVec3::new(
-        q[0] * d.x + q[3] * d.y + q[4] * d.z,
-        q[3] * d.x + q[1] * d.y + q[5] * d.z,
-        q[4] * d.x + q[5] * d.y + q[2] * d.z,
-    );
-    let dqd = d.dot(qd);
-    mono * d + inv5 * (2.5 * dqd * inv2 * d - qd)
+fn sum_cells(p: DVec3, eps2: f64, c: &CellList) -> DVec3 {
+    let mut ax = [0.0f64; LANES];
+    let mut ay = [0.0f64; LANES];
+    let mut az = [0.0f64; LANES];
+    for ch in 0..c.x.len() / LANES {
+        let r = ch * LANES..(ch + 1) * LANES;
+        let xc: &[f64; LANES] = c.x[r.clone()].try_into().unwrap();
+        let yc: &[f64; LANES] = c.y[r.clone()].try_into().unwrap();
+        let zc: &[f64; LANES] = c.z[r.clone()].try_into().unwrap();
+        let mc: &[f64; LANES] = c.m[r.clone()].try_into().unwrap();
+        let q0: &[f64; LANES] = c.q[0][r.clone()].try_into().unwrap();
+        let q1: &[f64; LANES] = c.q[1][r.clone()].try_into().unwrap();
+        let q2: &[f64; LANES] = c.q[2][r.clone()].try_into().unwrap();
+        let q3: &[f64; LANES] = c.q[3][r.clone()].try_into().unwrap();
+        let q4: &[f64; LANES] = c.q[4][r.clone()].try_into().unwrap();
+        let q5: &[f64; LANES] = c.q[5][r].try_into().unwrap();
+        for k in 0..LANES {
+            let dx = xc[k] - p.x;
+            let dy = yc[k] - p.y;
+            let dz = zc[k] - p.z;
+            let r2 = dz.mul_add(dz, dy.mul_add(dy, dx * dx));
+            let inv_s = rsqrt(r2 + eps2);
+            let mono = mc[k] * (inv_s * inv_s * inv_s);
+            let inv = rsqrt(r2);
+            let inv2 = inv * inv;
+            let inv5 = inv2 * inv2 * inv;
+            let qx = q4[k].mul_add(dz, q3[k].mul_add(dy, q0[k] * dx));
+            let qy = q5[k].mul_add(dz, q1[k].mul_add(dy, q3[k] * dx));
+            let qz = q2[k].mul_add(dz, q5[k].mul_add(dy, q4[k] * dx));
+            let dqd = dz.mul_add(qz, dy.mul_add(qy, dx * qx));
+            let t = 2.5 * dqd * inv2;
+            let fx = inv5 * t.mul_add(dx, -qx);
+            let fy = inv5 * t.mul_add(dy, -qy);
+            let fz = inv5 * t.mul_add(dz, -qz);
+            let live = mc[k] > 0.0;
+            ax[k] += if live { mono.mul_add(dx, fx) } else { 0.0 };
+            ay[k] += if live { mono.mul_add(dy, fy) } else { 0.0 };
+            az[k] += if live { mono.mul_add(dz, fz) } else { 0.0 };
+        }
+    }
+    DVec3::new(reduce(&ax), reduce(&ay), reduce(&az))
 }
