@@ -1,0 +1,102 @@
+//! insta snapshots of every table and figure data series the analytic and population stages
+//! produce. Floats are rounded to 6 significant figures so that last-bit libm differences do not
+//! flip a snapshot; a real change of a number shows as a diff to review (`cargo insta review`).
+//! Large point clouds (the LCDB selections) are pinned by count, extremes and a digest.
+
+use rubble_pipeline::cache::{sha256_hex, Cache};
+use rubble_pipeline::config::Config;
+use rubble_pipeline::dag::{Outcome, RunOptions};
+use rubble_pipeline::stages::{paper_dag, ManifestResolver};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+const SIG_FIGS: usize = 6;
+
+fn round_sig(x: f64) -> Value {
+    if !x.is_finite() || x == 0.0 {
+        return json!(x);
+    }
+    let s = format!("{:.*e}", SIG_FIGS - 1, x);
+    json!(s.parse::<f64>().unwrap())
+}
+
+fn rounded(v: &Value) -> Value {
+    match v {
+        Value::Number(n) if n.is_f64() => round_sig(n.as_f64().unwrap()),
+        Value::Array(a) => Value::Array(a.iter().map(rounded).collect()),
+        Value::Object(o) => Value::Object(o.iter().map(|(k, v)| (k.clone(), rounded(v))).collect()),
+        other => other.clone(),
+    }
+}
+
+/// A point cloud as count, extremes and a digest of the rounded points.
+fn summarise_points(sel: &Value) -> Value {
+    let pts = sel["points"].as_array().unwrap();
+    let col = |i: usize| pts.iter().map(|p| p[i].as_f64().unwrap()).collect::<Vec<_>>();
+    let (d, p) = (col(0), col(1));
+    let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let max = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    json!({
+        "rule": sel["rule"],
+        "count": pts.len(),
+        "diameter_km_min": round_sig(min(&d)), "diameter_km_max": round_sig(max(&d)),
+        "period_h_min": round_sig(min(&p)), "period_h_max": round_sig(max(&p)),
+        "digest": sha256_hex(rounded(&sel["points"]).to_string().as_bytes()),
+    })
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn stage_values_snapshots() {
+    let root = root();
+    let config = Config::load(&root, "quick").expect("the shipped config is valid");
+    let dag = paper_dag().unwrap();
+    let cache_dir = tempfile::tempdir().unwrap();
+    let out_dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(cache_dir.path()).unwrap();
+    let resolver = ManifestResolver::new(&config).unwrap();
+    let report = dag
+        .run(
+            &config,
+            &cache,
+            &resolver,
+            &RunOptions {
+                profile: "quick",
+                targets: vec![],
+                force: false,
+                jobs: 2,
+                out_dir: Some(out_dir.path()),
+                interactive: false,
+            },
+        )
+        .unwrap();
+    for e in &report.events {
+        assert!(matches!(e.outcome, Outcome::Ran { .. }), "{}: {:?}", e.stage, e.outcome);
+    }
+    let read = |stage: &str, file: &str| -> Value {
+        serde_json::from_slice(&std::fs::read(out_dir.path().join(stage).join(file)).unwrap()).unwrap()
+    };
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path(root.join("expected/snapshots"));
+    settings.set_prepend_module_to_snapshot(false);
+    settings.bind(|| {
+        for stage in ["size_distribution", "strength", "table1", "failure", "population"] {
+            insta::assert_yaml_snapshot!(stage, rounded(&read(stage, "values.json")));
+        }
+        let pts = read("population", "points.json");
+        insta::assert_yaml_snapshot!(
+            "population_points",
+            json!({
+                "all": summarise_points(&pts["all"]),
+                "binaries": summarise_points(&pts["binaries"]),
+                "tumblers": summarise_points(&pts["tumblers"]),
+                "tc3": rounded(&pts["tc3"]),
+            })
+        );
+        insta::assert_yaml_snapshot!("report_comparisons", rounded(&read("report", "comparisons.json")));
+        insta::assert_yaml_snapshot!("figure_dropped_points", read("fig_population", "dropped_points.json"));
+    });
+}
