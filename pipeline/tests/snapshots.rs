@@ -32,7 +32,11 @@ fn rounded(v: &Value) -> Value {
 /// A point cloud as count, extremes and a digest of the rounded points.
 fn summarise_points(sel: &Value) -> Value {
     let pts = sel["points"].as_array().unwrap();
-    let col = |i: usize| pts.iter().map(|p| p[i].as_f64().unwrap()).collect::<Vec<_>>();
+    let col = |i: usize| {
+        pts.iter()
+            .map(|p| p[i].as_f64().unwrap())
+            .collect::<Vec<_>>()
+    };
     let (d, p) = (col(0), col(1));
     let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
     let max = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
@@ -46,7 +50,10 @@ fn summarise_points(sel: &Value) -> Value {
 }
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 #[test]
@@ -74,16 +81,28 @@ fn stage_values_snapshots() {
         )
         .unwrap();
     for e in &report.events {
-        assert!(matches!(e.outcome, Outcome::Ran { .. }), "{}: {:?}", e.stage, e.outcome);
+        assert!(
+            matches!(e.outcome, Outcome::Ran { .. }),
+            "{}: {:?}",
+            e.stage,
+            e.outcome
+        );
     }
     let read = |stage: &str, file: &str| -> Value {
-        serde_json::from_slice(&std::fs::read(out_dir.path().join(stage).join(file)).unwrap()).unwrap()
+        serde_json::from_slice(&std::fs::read(out_dir.path().join(stage).join(file)).unwrap())
+            .unwrap()
     };
     let mut settings = insta::Settings::clone_current();
     settings.set_snapshot_path(root.join("expected/snapshots"));
     settings.set_prepend_module_to_snapshot(false);
     settings.bind(|| {
-        for stage in ["size_distribution", "strength", "table1", "failure", "population"] {
+        for stage in [
+            "size_distribution",
+            "strength",
+            "table1",
+            "failure",
+            "population",
+        ] {
             insta::assert_yaml_snapshot!(stage, rounded(&read(stage, "values.json")));
         }
         let pts = read("population", "points.json");
@@ -96,7 +115,13 @@ fn stage_values_snapshots() {
                 "tc3": rounded(&pts["tc3"]),
             })
         );
-        insta::assert_yaml_snapshot!("report_comparisons", rounded(&read("report", "comparisons.json")));
-        insta::assert_yaml_snapshot!("figure_dropped_points", read("fig_population", "dropped_points.json"));
+        insta::assert_yaml_snapshot!(
+            "report_comparisons",
+            rounded(&read("report", "comparisons.json"))
+        );
+        insta::assert_yaml_snapshot!(
+            "figure_dropped_points",
+            read("fig_population", "dropped_points.json")
+        );
     });
 }

@@ -1,0 +1,311 @@
+//! End-to-end tests of the `rubble` binary: bad input, missing data, SIGKILL at random moments,
+//! and two concurrent runs on one cache.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+/// A scratch repository root: the real configs and expected values, and a manifest whose search
+/// path points at the real LCDB file when `with_data` (else at nothing).
+fn scratch(with_data: bool) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let src = repo();
+    for sub in [
+        "configs",
+        "configs/profiles",
+        "expected",
+        "crates/population",
+    ] {
+        std::fs::create_dir_all(dir.path().join(sub)).unwrap();
+    }
+    for f in [
+        "configs/rubble.toml",
+        "configs/profiles/paper.toml",
+        "configs/profiles/quick.toml",
+        "expected/paper.toml",
+    ] {
+        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
+    }
+    let manifest =
+        std::fs::read_to_string(src.join("crates/population/data-manifest.toml")).unwrap();
+    let lcdb = src.join("../shared/data/lcdb/lc_summary.csv");
+    let target = if with_data {
+        lcdb.display().to_string()
+    } else {
+        "data/absent.csv".into()
+    };
+    let manifest = manifest.replace(
+        "\"../shared/data/lcdb/lc_summary.csv\"",
+        &format!("{target:?}"),
+    );
+    std::fs::write(
+        dir.path().join("crates/population/data-manifest.toml"),
+        manifest,
+    )
+    .unwrap();
+    dir
+}
+
+fn rubble(root: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rubble"))
+        .arg("--root")
+        .arg(root)
+        .args(args)
+        .env_remove("RUBBLE_DATA_DIR")
+        .env_remove("PROFILE")
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every file under `dir` with its bytes, sorted by path.
+fn snapshot_tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v = vec![];
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                v.extend(snapshot_tree(&p));
+            } else {
+                v.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+fn edit(root: &Path, from: &str, to: &str) {
+    let p = root.join("configs/rubble.toml");
+    let s = std::fs::read_to_string(&p).unwrap();
+    assert!(s.contains(from), "{from} not in config");
+    std::fs::write(&p, s.replacen(from, to, 1)).unwrap();
+}
+
+#[test]
+fn bad_config_names_file_line_key_and_touches_nothing() {
+    let root = scratch(true);
+    let ok = rubble(root.path(), &["run", "--profile", "quick"]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    let before = snapshot_tree(root.path());
+    let cases = [
+        (
+            "packing_fraction = 0.55",
+            "packing_fraction = 1.5",
+            "strength.packing_fraction",
+            "(0, 1]",
+        ),
+        (
+            "friction_angle_deg = 90.0",
+            "friction_angle_deg = 120.0",
+            "failure.friction_angle_deg",
+            "[0, 90]",
+        ),
+        (
+            "bulk_density_kg_m3 = 2000.0",
+            "bulk_density_kg_m3 = 0.0",
+            "failure.bulk_density_kg_m3",
+            "> 0",
+        ),
+        (
+            "largest_radius_m = 20.0",
+            "largest_radius_m = -1.0",
+            "size_distribution.largest_radius_m",
+            "> 0",
+        ),
+        (
+            "smallest_radii_m = [1.0e-6, 10.0e-6]",
+            "smallest_radii_m = [1.0e-6, 30.0]",
+            "size_distribution.smallest_radii_m",
+            "≤",
+        ),
+        (
+            "hamaker_n_per_m = 0.036",
+            "hamaker_n_per_m = 0.036\nhamaker = 1",
+            "unknown field `hamaker`",
+            "expected",
+        ),
+        (
+            "hamaker_n_per_m = 0.036",
+            "",
+            "missing field `hamaker_n_per_m`",
+            "",
+        ),
+        ("[strength]", "[strength", "rubble.toml", ""),
+    ];
+    let original = std::fs::read_to_string(root.path().join("configs/rubble.toml")).unwrap();
+    for (from, to, key, allowed) in cases {
+        edit(root.path(), from, to);
+        let o = rubble(root.path(), &["run", "--profile", "quick"]);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{to}: should fail");
+        assert!(
+            err.contains("configs/rubble.toml:"),
+            "{to}: no file:line in {err}"
+        );
+        assert!(err.contains(key) && err.contains(allowed), "{to}: {err}");
+        std::fs::write(root.path().join("configs/rubble.toml"), &original).unwrap();
+        assert_eq!(snapshot_tree(root.path()).len(), before.len());
+    }
+    assert_eq!(
+        snapshot_tree(root.path()),
+        before,
+        "a failed run changed the cache or outputs"
+    );
+}
+
+#[test]
+fn unknown_stage_and_profile_list_the_valid_ones() {
+    let root = scratch(true);
+    let o = rubble(root.path(), &["run", "nope"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("valid stages are: size_distribution, strength"),
+        "{}",
+        stderr(&o)
+    );
+    let o = rubble(root.path(), &["run", "--profile", "fast"]);
+    assert!(
+        stderr(&o).contains("available: paper, quick"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn missing_data_fails_population_only_with_instructions() {
+    let root = scratch(false);
+    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("lc_summary.csv") && err.contains("PDS"),
+        "{err}"
+    );
+    for stage in [
+        "size_distribution",
+        "strength",
+        "table1",
+        "failure",
+        "fig_size_distribution",
+        "report",
+    ] {
+        assert!(
+            err.contains(&format!("ran  {stage}")),
+            "{stage} did not run: {err}"
+        );
+    }
+    assert!(err.contains("skipped  fig_population"), "{err}");
+    let report = std::fs::read_to_string(root.path().join("out/quick/report/REPORT.md")).unwrap();
+    assert!(report.contains("Not available in this run"));
+}
+
+#[test]
+fn explain_names_the_changed_parameter_and_its_dependents() {
+    let root = scratch(true);
+    assert!(rubble(root.path(), &["run", "--profile", "quick"])
+        .status
+        .success());
+    let o = rubble(root.path(), &["explain", "report", "--profile", "quick"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("strength: fresh"), "{out}");
+    edit(
+        root.path(),
+        "s_yy_n_per_m = 1.56e-4",
+        "s_yy_n_per_m = 2.0e-4",
+    );
+    let o = rubble(root.path(), &["explain", "report", "--profile", "quick"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("parameter `s_yy_n_per_m`: 0.000156 → 0.0002"),
+        "{out}"
+    );
+    assert!(
+        out.contains("table1: would re-run") && out.contains("failure: fresh"),
+        "{out}"
+    );
+    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let err = stderr(&o);
+    for s in [
+        "ran  strength",
+        "ran  table1",
+        "cached  failure",
+        "cached  population",
+        "cached  fig_population",
+    ] {
+        assert!(err.contains(s), "expected `{s}` in {err}");
+    }
+    // A comment edit re-runs nothing.
+    edit(root.path(), "[strength]", "[strength]\n# a new comment");
+    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    assert!(stderr(&o).contains("nothing to do"), "{}", stderr(&o));
+}
+
+#[test]
+fn sigkill_at_any_moment_leaves_a_cache_that_later_runs_trust_correctly() {
+    let reference = scratch(true);
+    assert!(rubble(reference.path(), &["run", "--profile", "quick"])
+        .status
+        .success());
+    let want = snapshot_tree(&reference.path().join("out"));
+    let want: Vec<_> = want
+        .into_iter()
+        .map(|(p, b)| (p.strip_prefix(reference.path()).unwrap().to_path_buf(), b))
+        .collect();
+
+    let root = scratch(true);
+    for i in 0..12u64 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rubble"))
+            .arg("--root")
+            .arg(root.path())
+            .args(["run", "--profile", "quick", "--force"])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(5 + 9 * i));
+        let _ = child.kill(); // SIGKILL on Unix
+        let _ = child.wait();
+    }
+    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got: Vec<_> = snapshot_tree(&root.path().join("out"))
+        .into_iter()
+        .map(|(p, b)| (p.strip_prefix(root.path()).unwrap().to_path_buf(), b))
+        .filter(|(p, _)| !p.file_name().unwrap().to_string_lossy().starts_with('.'))
+        .collect();
+    assert_eq!(got.len(), want.len());
+    for ((gp, gb), (wp, wb)) in got.iter().zip(&want) {
+        assert_eq!(gp, wp);
+        assert!(gb == wb, "{} differs after interrupted runs", gp.display());
+    }
+}
+
+#[test]
+fn two_concurrent_runs_on_one_cache_both_succeed() {
+    let root = scratch(true);
+    let spawn = || {
+        Command::new(env!("CARGO_BIN_EXE_rubble"))
+            .arg("--root")
+            .arg(root.path())
+            .args(["run", "--profile", "quick"])
+            .output()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(spawn);
+        let b = s.spawn(spawn);
+        (a.join().unwrap().unwrap(), b.join().unwrap().unwrap())
+    });
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert!(b.status.success(), "{}", stderr(&b));
+    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    assert!(stderr(&o).contains("nothing to do"));
+}
