@@ -292,7 +292,8 @@ struct BlockAcc {
 
 /// Tile (I, J), I ≠ J: every pair (i ∈ I, j ∈ J) once; `a_i += m_j w d`, `a_j −= m_i w d`
 /// with `w = 1/(r²+ε²)^{3/2}`. The `j` side is vectorised; `i` runs over the real bodies of
-/// block I in order, so each accumulator receives its terms in a fixed order.
+/// block I in order (two at a time, which halves the `a_j` loads and stores but keeps each
+/// accumulator's order of terms), so every accumulator receives its terms in a fixed order.
 #[inline(always)]
 fn tile_generic(
     bi: SoaSlices,
@@ -302,45 +303,70 @@ fn tile_generic(
     acc_i: &mut BlockAcc,
     acc_j: &mut BlockAcc,
 ) {
-    for i in 0..ni {
-        let (px, py, pz, mi) = (bi.x[i], bi.y[i], bi.z[i], bi.m[i]);
-        let mut ax = [0.0f64; LANES];
-        let mut ay = [0.0f64; LANES];
-        let mut az = [0.0f64; LANES];
-        let nc = bj.x.len() / LANES;
-        for c in 0..nc {
-            let r = c * LANES..(c + 1) * LANES;
-            let xc: &[f64; LANES] = bj.x[r.clone()].try_into().unwrap();
-            let yc: &[f64; LANES] = bj.y[r.clone()].try_into().unwrap();
-            let zc: &[f64; LANES] = bj.z[r.clone()].try_into().unwrap();
-            let mc: &[f64; LANES] = bj.m[r.clone()].try_into().unwrap();
-            let mut jx: [f64; LANES] = acc_j.x[r.clone()].try_into().unwrap();
-            let mut jy: [f64; LANES] = acc_j.y[r.clone()].try_into().unwrap();
-            let mut jz: [f64; LANES] = acc_j.z[r.clone()].try_into().unwrap();
+    let mut i = 0;
+    while i + 2 <= ni {
+        tile_rows::<2>(bi, i, bj, eps2, acc_i, acc_j);
+        i += 2;
+    }
+    if i < ni {
+        tile_rows::<1>(bi, i, bj, eps2, acc_i, acc_j);
+    }
+}
+
+/// Rows `i0 .. i0 + R` of block I against all of block J (see [`tile_generic`]).
+#[inline(always)]
+fn tile_rows<const R: usize>(
+    bi: SoaSlices,
+    i0: usize,
+    bj: SoaSlices,
+    eps2: f64,
+    acc_i: &mut BlockAcc,
+    acc_j: &mut BlockAcc,
+) {
+    let px: [f64; R] = std::array::from_fn(|r| bi.x[i0 + r]);
+    let py: [f64; R] = std::array::from_fn(|r| bi.y[i0 + r]);
+    let pz: [f64; R] = std::array::from_fn(|r| bi.z[i0 + r]);
+    let mi: [f64; R] = std::array::from_fn(|r| bi.m[i0 + r]);
+    let mut ax = [[0.0f64; LANES]; R];
+    let mut ay = [[0.0f64; LANES]; R];
+    let mut az = [[0.0f64; LANES]; R];
+    let nc = bj.x.len() / LANES;
+    for c in 0..nc {
+        let rg = c * LANES..(c + 1) * LANES;
+        let xc: &[f64; LANES] = bj.x[rg.clone()].try_into().unwrap();
+        let yc: &[f64; LANES] = bj.y[rg.clone()].try_into().unwrap();
+        let zc: &[f64; LANES] = bj.z[rg.clone()].try_into().unwrap();
+        let mc: &[f64; LANES] = bj.m[rg.clone()].try_into().unwrap();
+        let mut jx: [f64; LANES] = acc_j.x[rg.clone()].try_into().unwrap();
+        let mut jy: [f64; LANES] = acc_j.y[rg.clone()].try_into().unwrap();
+        let mut jz: [f64; LANES] = acc_j.z[rg.clone()].try_into().unwrap();
+        for r in 0..R {
             for k in 0..LANES {
-                let dx = xc[k] - px;
-                let dy = yc[k] - py;
-                let dz = zc[k] - pz;
+                let dx = xc[k] - px[r];
+                let dy = yc[k] - py[r];
+                let dz = zc[k] - pz[r];
                 let r2 = dz.mul_add(dz, dy.mul_add(dy, dx.mul_add(dx, eps2)));
                 let inv = rsqrt(r2);
                 let w = inv * inv * inv;
                 let w = if r2 > 0.0 { w } else { 0.0 };
                 let wi = mc[k] * w;
-                let wj = -(mi * w);
-                ax[k] = wi.mul_add(dx, ax[k]);
-                ay[k] = wi.mul_add(dy, ay[k]);
-                az[k] = wi.mul_add(dz, az[k]);
+                let wj = -(mi[r] * w);
+                ax[r][k] = wi.mul_add(dx, ax[r][k]);
+                ay[r][k] = wi.mul_add(dy, ay[r][k]);
+                az[r][k] = wi.mul_add(dz, az[r][k]);
                 jx[k] = wj.mul_add(dx, jx[k]);
                 jy[k] = wj.mul_add(dy, jy[k]);
                 jz[k] = wj.mul_add(dz, jz[k]);
             }
-            acc_j.x[r.clone()].copy_from_slice(&jx);
-            acc_j.y[r.clone()].copy_from_slice(&jy);
-            acc_j.z[r].copy_from_slice(&jz);
         }
-        acc_i.x[i] += reduce(&ax);
-        acc_i.y[i] += reduce(&ay);
-        acc_i.z[i] += reduce(&az);
+        acc_j.x[rg.clone()].copy_from_slice(&jx);
+        acc_j.y[rg.clone()].copy_from_slice(&jy);
+        acc_j.z[rg].copy_from_slice(&jz);
+    }
+    for r in 0..R {
+        acc_i.x[i0 + r] += reduce(&ax[r]);
+        acc_i.y[i0 + r] += reduce(&ay[r]);
+        acc_i.z[i0 + r] += reduce(&az[r]);
     }
 }
 

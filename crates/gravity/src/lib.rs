@@ -7,7 +7,7 @@
 //!
 //! * [`direct_accelerations`] — exact O(N·M) sum (SIMD, parallel over targets).
 //! * [`direct_self_accelerations`] — the same physics for `targets == sources`, visiting each
-//!   unordered pair once (Newton's third law), about twice as fast.
+//!   unordered pair once (Newton's third law): fewer operations per pair (~1.4x faster measured).
 //! * [`BarnesHut`] — octree with monopole + quadrupole cells, for large N.
 //! * [`GravitySolver`] — picks a [`GravityMode`] and optionally reuses accelerations for
 //!   `refresh_every` steps.
