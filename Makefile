@@ -1,0 +1,34 @@
+# rubble: the two set-up commands are `make paper` and `make test` (see README.md).
+CARGO   ?= cargo
+PROFILE ?= paper
+RUBBLE  := target/release/rubble
+
+.PHONY: paper quick stage list test bench clean help
+
+help: ## list the targets
+	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+$(RUBBLE): FORCE
+	@$(CARGO) build --release --quiet -p rubble-pipeline
+
+paper: $(RUBBLE) ## the whole DAG at paper fidelity (cached: a second run does nothing)
+	@$(RUBBLE) run --profile paper
+
+quick: $(RUBBLE) ## the whole DAG at reduced fidelity (what CI snapshots pin)
+	@$(RUBBLE) run --profile quick
+
+stage: $(RUBBLE) ## one stage and what it needs: make stage S=<name> [PROFILE=quick]
+	@test -n "$(S)" || { echo "usage: make stage S=<stage> [PROFILE=paper|quick]; stages: rubble list"; exit 2; }
+	@$(RUBBLE) run --profile $(PROFILE) $(S)
+
+list: $(RUBBLE) ## stages, dependencies, fresh/stale
+	@$(RUBBLE) list --profile $(PROFILE)
+
+# INSTA_UPDATE=no: a changed snapshot fails the build until it is reviewed (cargo insta review).
+test: ## the whole test suite (what CI runs)
+	INSTA_UPDATE=no $(CARGO) test --workspace
+
+clean: ## delete the cache and the outputs
+	-@test -x $(RUBBLE) && $(RUBBLE) clean --outputs || rm -rf .rubble-cache out
+
+FORCE:
