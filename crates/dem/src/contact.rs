@@ -325,6 +325,33 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
         }
     }
 
+    /// Body–body contact: like [`Self::evaluate`] but computes m_eff = 1/(1/m_i + 1/m_j) and the
+    /// Derjaguin radius only after the cheap distance rejection (most list pairs do not touch).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate_pair(
+        &self,
+        del: DVec3,
+        ri: f64,
+        rj: f64,
+        vr: DVec3,
+        wsum: DVec3,
+        inv_mi: f64,
+        inv_mj: f64,
+        state: &mut ContactState,
+        dt: f64,
+    ) -> ContactOut {
+        let radsum = ri + rj;
+        let reach = radsum + self.cohesion.range_m();
+        if del.length_squared() >= reach * reach {
+            state.shear = DVec3::ZERO;
+            return ContactOut::default();
+        }
+        let meff = 1.0 / (inv_mi + inv_mj);
+        let r_eff = if C::ACTIVE { ri * rj / radsum } else { 0.0 };
+        self.evaluate(del, radsum, vr, wsum, meff, r_eff, state, dt)
+    }
+
     /// Elastic energy stored in a contact (normal spring ½ k_n δ² plus shear spring).
     pub fn elastic_energy(&self, overlap_m: f64, state: &ContactState) -> f64 {
         if overlap_m <= 0.0 {

@@ -36,7 +36,11 @@ impl PeriodicBox {
         for k in 0..3 {
             if self.periodic[k] {
                 let lk = l[k];
-                d[k] -= lk * (d[k] / lk).round();
+                // Fast path for the common |d| <= L/2 (no libm `round` call); general otherwise
+                // (positions are unwrapped and may be many boxes apart).
+                if d[k].abs() > 0.5 * lk {
+                    d[k] -= lk * (d[k] / lk).round();
+                }
             }
         }
         d

@@ -191,14 +191,14 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
                 let j = pj[p] as usize;
                 let del = separation(pbc, pos[i], pos[j]);
                 let (ri, rj) = (rad[i], rad[j]);
-                let meff = 1.0 / (im[i] + im[j]);
-                *out = law.evaluate(
+                *out = law.evaluate_pair(
                     del,
-                    ri + rj,
+                    ri,
+                    rj,
                     vel[i] - vel[j],
                     omega[i] * ri + omega[j] * rj,
-                    meff,
-                    ri * rj / (ri + rj),
+                    im[i],
+                    im[j],
                     st,
                     dt,
                 );

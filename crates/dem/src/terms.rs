@@ -22,7 +22,16 @@ impl CentralHarmonic {
     #[inline]
     pub fn force(&self, x: DVec3) -> DVec3 {
         let rel = x - self.centre;
-        let rho = rel.length();
+        let rho2 = rel.length_squared();
+        if self.cutoff_m == self.radius_m {
+            // Benchmark case R_c = R: F = −2 ε (x − c) inside the sphere, no square root needed.
+            return if rho2 < self.radius_m * self.radius_m {
+                rel * (-2.0 * self.epsilon_j_m2)
+            } else {
+                DVec3::ZERO
+            };
+        }
+        let rho = rho2.sqrt();
         let s = self.radius_m - rho;
         if s <= 0.0 || s >= self.cutoff_m || rho == 0.0 {
             return DVec3::ZERO;

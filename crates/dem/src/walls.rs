@@ -61,7 +61,7 @@ pub struct WallContactGeom {
 impl WallShape {
     /// Closest-point geometry for a sphere of radius `r` at `x`, if the surface is within
     /// `r + extra` (extra = cohesion range). None otherwise.
-    #[inline]
+    #[inline(always)]
     pub fn contact(&self, x: DVec3, r: f64, extra: f64) -> Option<WallContactGeom> {
         let reach = r + extra;
         match *self {
@@ -73,20 +73,16 @@ impl WallShape {
                 })
             }
             WallShape::SphereInside { centre, radius_m } => {
-                let rel = x - centre;
-                let rho = rel.length();
-                let gap = radius_m - rho;
-                if gap >= reach || rho == 0.0 {
-                    return None;
-                }
-                Some(WallContactGeom {
-                    del: rel * ((rho - radius_m) / rho),
-                    r_eff_m: r * radius_m / (radius_m - r).max(r),
-                })
+                sphere_inside(x - centre, radius_m, r, reach)
             }
             WallShape::SphereOutside { centre, radius_m } => {
                 let rel = x - centre;
-                let rho = rel.length();
+                let rho2 = rel.length_squared();
+                let far = radius_m + reach;
+                if rho2 >= far * far {
+                    return None;
+                }
+                let rho = rho2.sqrt();
                 let gap = rho - radius_m;
                 if gap >= reach || rho == 0.0 {
                     return None;
@@ -104,7 +100,7 @@ impl WallShape {
                 let rel = x - centre;
                 let h = rel.dot(axis);
                 if h <= 0.0 {
-                    return WallShape::SphereInside { centre, radius_m }.contact(x, r, extra);
+                    return sphere_inside(rel, radius_m, r, reach);
                 }
                 let radial = rel - axis * h;
                 let rl = radial.length();
@@ -118,4 +114,21 @@ impl WallShape {
             }
         }
     }
+}
+
+#[inline(always)]
+fn sphere_inside(rel: DVec3, radius_m: f64, r: f64, reach: f64) -> Option<WallContactGeom> {
+    let rho2 = rel.length_squared();
+    let near = radius_m - reach;
+    if near > 0.0 && rho2 <= near * near {
+        return None;
+    }
+    let rho = rho2.sqrt();
+    if radius_m - rho >= reach || rho == 0.0 {
+        return None;
+    }
+    Some(WallContactGeom {
+        del: rel * ((rho - radius_m) / rho),
+        r_eff_m: r * radius_m / (radius_m - r).max(r),
+    })
 }
