@@ -8,7 +8,8 @@
 //! * [`direct_accelerations`] — exact O(N·M) sum (SIMD, parallel over targets).
 //! * [`direct_self_accelerations`] — the same physics for `targets == sources`, visiting each
 //!   unordered pair once (Newton's third law): fewer operations per pair (~1.4x faster measured).
-//! * [`BarnesHut`] — octree with monopole + quadrupole cells, for large N.
+//! * [`BarnesHut`] — octree with monopole + quadrupole cells and a grouped (Morton-ordered)
+//!   walk, for large N: RMS relative error ~3e-4 at θ = 0.5, ~1.2e-3 at θ = 0.7.
 //! * [`GravitySolver`] — picks a [`GravityMode`] and optionally reuses accelerations for
 //!   `refresh_every` steps.
 //! * [`direct_potential`] — total potential energy, for energy-conservation checks.
@@ -20,6 +21,12 @@
 //! DEM cannot produce huge accelerations. With `ε = 0` a pair at *exactly* zero separation
 //! contributes nothing: this is how the self term `i == j` is excluded when targets and
 //! sources are the same bodies, and it is the only finite choice for coincident points.
+//!
+//! # Precision
+//! Everything is f64 (no f32 anywhere). `1/sqrt` is computed with an integer bit trick plus
+//! four Newton steps instead of `sqrt` + division (which would cost ~5 cycles per pair on
+//! the divider); the measured worst relative error of a two-body `1/r²` over 30 decades of
+//! `r` is 6.8e-16, i.e. a few ulp, far below any physical tolerance.
 //!
 //! # Determinism
 //! Every target's sum is taken in a fixed order that does not depend on the rayon thread
