@@ -10,6 +10,9 @@
 //! * [`sim`]: velocity-Verlet stepper (LAMMPS `fix nve/sphere`), deterministic for any thread count.
 //! * [`scene`]: TOML scenes, generators, protocols and outputs; [`io`]: CSV, VTK, LAMMPS data.
 
+// `!(x > 0.0)` is used on purpose: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bodies;
 pub mod contact;
 pub mod error;

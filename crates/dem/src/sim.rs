@@ -471,6 +471,7 @@ pub struct Simulation<T: TangentialModel, C: CohesionModel> {
 impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
     /// Build a simulation; validates dt against the contact-time limit and the box against the
     /// neighbour cutoff, then computes the initial forces. `dt_s = None` uses t_c / 50.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         bodies: Bodies,
         law: ContactLaw<T, C>,

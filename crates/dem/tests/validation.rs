@@ -625,3 +625,58 @@ fn two_body_orbit_period() {
         "orbit not circular: separation {sep}"
     );
 }
+
+/// Impulsive spin-up: every body receives exactly Δv = Δω × (x − x_com), once per kick.
+#[test]
+fn spin_up_kicks_about_centre_of_mass() {
+    let mut b = Bodies::new();
+    b.push_sphere(
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::ZERO,
+        0.01,
+        RHO,
+        0,
+        0,
+        Constraint::Free,
+    );
+    b.push_sphere(
+        DVec3::new(-1.0, 2.0, 0.0),
+        DVec3::ZERO,
+        0.02,
+        RHO,
+        0,
+        0,
+        Constraint::Free,
+    );
+    let (_, com) = b.centre_of_mass();
+    let dw = DVec3::new(0.0, 0.0, 1e-3);
+    // Second kick about the same (stationary) centre of mass, at the positions reached at t = 1 s.
+    let expected: Vec<DVec3> = b
+        .pos
+        .iter()
+        .map(|&x| {
+            let v1 = dw.cross(x - com);
+            v1 + dw.cross(x + v1 * 1.0 - com)
+        })
+        .collect();
+    let terms = BodyTerms {
+        spin_ups: vec![SpinUp {
+            delta_omega: dw,
+            t0_s: 0.0,
+            interval_s: 1.0,
+            count: 2,
+        }],
+        ..Default::default()
+    };
+    let mut sim =
+        Simulation::new(b, law_nt(5.0, 0.0), vec![], terms, None, Some(0.01), 1e-3).unwrap();
+    sim.run(150).unwrap(); // kicks at t = 0 and t = 1 s; no forces act
+    for i in 0..2 {
+        assert!(
+            (sim.bodies.vel[i] - expected[i]).length() < 1e-15,
+            "{} vs {}",
+            sim.bodies.vel[i],
+            expected[i]
+        );
+    }
+}
