@@ -1,0 +1,896 @@
+//! `rubble bench`: the engine on the LAMMPS granular-bridge scene of `shared/bench/` (5000
+//! spheres from `lattice_init.data`, two fixed 1 m boulders, central harmonic pull, model A =
+//! `pair gran/hooke/history`), timed at explicit rayon thread counts, optionally back to back
+//! with the LAMMPS peer (`lmp`, `mpirun -np 2`) so that the ratio engine ÷ LAMMPS is measured on
+//! the same machine in the same invocation (absolute rates drift 5–15 % between runs).
+//!
+//! Also home of the scene helpers shared with the LAMMPS cross-check test
+//! (`tests/lammps_crosscheck.rs`): [`model_a_law`], [`bodies_from_lammps`], [`bridge_walls`],
+//! [`central_pull`].
+
+use crate::bodies::{Bodies, Constraint};
+use crate::contact::{ContactLaw, LinearHistory, NoCohesion, NormalSpringDashpot};
+use crate::error::{invalid, io_err, DemError, Result};
+use crate::gravity::{GravityMode, GravityTerm};
+use crate::io::{read_lammps_data, write_lammps_data, LammpsData};
+use crate::neighbor::PeriodicBox;
+use crate::sim::{BodyTerms, Simulation};
+use crate::terms::CentralHarmonic;
+use crate::walls::{Wall, WallShape};
+use glam::DVec3;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// Time step of the bench scene \[s\] (`in.bridge.lmp`: t_c/58 of the stiffest pair).
+pub const BENCH_DT_S: f64 = 2.0e-3;
+/// Neighbour skin of the bench scene \[m\] (`neighbor 0.003 bin`).
+pub const BENCH_SKIN_M: f64 = 0.003;
+/// Strength of the central pull, F = 2 geps ρ \[J/m²\] (`in.bridge.lmp` default).
+pub const BENCH_GEPS_J_M2: f64 = 5.0e-5;
+/// Centre of the bridge (and of the central pull) \[m\].
+pub const BRIDGE_CENTRE: DVec3 = DVec3::new(0.75, 0.75, 1.25);
+/// Boulder centres of the bench scene \[m\] (surfaces 0.30 m apart).
+pub const BOULDER_CENTRES: [DVec3; 2] =
+    [DVec3::new(0.75, 0.75, 0.60), DVec3::new(0.75, 0.75, 1.90)];
+/// Boulder radius \[m\].
+pub const BOULDER_RADIUS_M: f64 = 0.5;
+
+/// Model A of `contact_model.inc`: k_n = 5 N/m, k_t = 2/7 k_n, γ_n = 10 1/s, γ_t = 5 1/s, μ = 0.6
+/// (LAMMPS `gran/hooke/history 5 NULL 10 5 0.6 1`).
+pub fn model_a_law() -> ContactLaw<LinearHistory, NoCohesion> {
+    let kn = 5.0;
+    ContactLaw {
+        normal: NormalSpringDashpot {
+            kn_n_m: kn,
+            gamma_n_per_s: 10.0,
+        },
+        tangential: LinearHistory {
+            kt_n_m: 2.0 / 7.0 * kn,
+            gamma_t_per_s: 5.0,
+            mu: 0.6,
+        },
+        cohesion: NoCohesion,
+    }
+}
+
+/// Bodies from a LAMMPS `atom_style sphere` data file, in id order, with LAMMPS's own mass
+/// expression `ρ · (4π/3 · r·r·r)` (`AtomVecSphere::data_atom_post`) and r = 0.5 d, so that a
+/// cross-check starts from bit-identical masses (a different rounding order would seed the
+/// chaotic divergence with one ulp for no physical reason).
+pub fn bodies_from_lammps(data: &LammpsData) -> Bodies {
+    let mut b = Bodies::new();
+    for a in &data.atoms {
+        let r = 0.5 * a.diameter_m;
+        let mass = a.density_kg_m3 * (4.0 * std::f64::consts::PI / 3.0 * r * r * r);
+        let i = b.push_with_mass(a.pos, a.vel, r, mass, 0, 0, Constraint::Free);
+        b.omega[i] = a.omega;
+    }
+    b
+}
+
+/// Fixed spherical boulders as granular walls (LAMMPS `wall/gran/region` on
+/// `region sphere … side out`), non-cohesive.
+pub fn bridge_walls(centres: &[DVec3], radius_m: f64) -> Vec<Wall> {
+    centres
+        .iter()
+        .map(|&centre| Wall {
+            shape: WallShape::SphereOutside { centre, radius_m },
+            cohesive: false,
+        })
+        .collect()
+}
+
+/// The bench's stand-in for self-gravity: `fix wall/region <sphere R = 1 m side in> harmonic
+/// geps 1.0 1.0`, i.e. F = 2 geps ρ toward `centre`.
+pub fn central_pull(centre: DVec3, geps_j_m2: f64) -> CentralHarmonic {
+    CentralHarmonic {
+        centre,
+        radius_m: 1.0,
+        cutoff_m: 1.0,
+        epsilon_j_m2: geps_j_m2,
+    }
+}
+
+/// Fully periodic box of a LAMMPS data file (`boundary p p p`).
+pub fn periodic_box(data: &LammpsData) -> PeriodicBox {
+    PeriodicBox {
+        lo: data.lo,
+        hi: data.hi,
+        periodic: [true; 3],
+    }
+}
+
+/// What to time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum BenchCase {
+    /// Contacts only, from the HCP lattice (contacts forming) — LAMMPS `settle_A`.
+    Settling,
+    /// Contacts only, on the pile left by the settling run — LAMMPS `settled_A`.
+    Settled,
+    /// Settled pile + exact direct N² self-gravity every step — LAMMPS `gravfull` / `grav`.
+    GravityDirect,
+    /// Settled pile + Barnes–Hut self-gravity, θ = 0.5.
+    GravityTree,
+    /// Settled pile + direct N² self-gravity refreshed every 10 steps.
+    GravityDirectRefresh10,
+}
+
+impl BenchCase {
+    /// All cases, in report order.
+    pub const ALL: [BenchCase; 5] = [
+        BenchCase::Settling,
+        BenchCase::Settled,
+        BenchCase::GravityDirect,
+        BenchCase::GravityTree,
+        BenchCase::GravityDirectRefresh10,
+    ];
+
+    /// Short name used on the command line and in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchCase::Settling => "settling",
+            BenchCase::Settled => "settled",
+            BenchCase::GravityDirect => "grav-direct",
+            BenchCase::GravityTree => "grav-tree",
+            BenchCase::GravityDirectRefresh10 => "grav-direct-k10",
+        }
+    }
+
+    /// Parse a [`Self::name`].
+    pub fn parse(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| {
+                invalid(
+                    "bench case",
+                    s,
+                    "one of settling, settled, grav-direct, grav-tree, grav-direct-k10",
+                )
+            })
+    }
+
+    fn gravity(self) -> Option<(GravityMode, u32)> {
+        match self {
+            BenchCase::Settling | BenchCase::Settled => None,
+            BenchCase::GravityDirect => Some((GravityMode::Direct, 1)),
+            BenchCase::GravityTree => Some((
+                GravityMode::Tree {
+                    theta: 0.5,
+                    leaf_size: 16,
+                },
+                1,
+            )),
+            BenchCase::GravityDirectRefresh10 => Some((GravityMode::Direct, 10)),
+        }
+    }
+}
+
+/// Whether to run the LAMMPS peer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PeerMode {
+    /// Run it when `lmp` is on PATH.
+    Auto,
+    /// Never.
+    Never,
+    /// Run it; fail if `lmp` is missing.
+    Require,
+}
+
+/// Options of [`run_bench`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// Timed steps of the contact-only cases (and of the settling run that makes the pile).
+    pub steps: u64,
+    /// Timed steps of each gravity case (N² gravity is ~1000× a contact step).
+    pub gravity_steps: u64,
+    /// Rayon thread counts (LAMMPS: MPI ranks).
+    pub threads: Vec<usize>,
+    /// Cases to time.
+    pub cases: Vec<BenchCase>,
+    /// LAMMPS peer.
+    pub lammps: PeerMode,
+    /// Folder with `lammps/in.bridge.lmp`, `lammps/lattice_init.data`, … (`shared/bench`).
+    pub shared_bench_dir: PathBuf,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            steps: 20_000,
+            gravity_steps: 200,
+            threads: vec![1, 2],
+            cases: BenchCase::ALL.to_vec(),
+            lammps: PeerMode::Auto,
+            shared_bench_dir: PathBuf::from("../shared/bench"),
+        }
+    }
+}
+
+impl BenchOptions {
+    /// Check ranges.
+    pub fn validate(&self) -> Result<()> {
+        if self.steps == 0 {
+            return Err(invalid("steps", 0, "integer >= 1"));
+        }
+        if self.gravity_steps == 0 {
+            return Err(invalid("gravity_steps", 0, "integer >= 1"));
+        }
+        if self.threads.is_empty() || self.threads.iter().any(|&t| t == 0 || t > 1024) {
+            return Err(invalid(
+                "threads",
+                format!("{:?}", self.threads),
+                "non-empty list of integers in 1..=1024",
+            ));
+        }
+        if self.cases.is_empty() {
+            return Err(invalid("cases", "[]", "at least one case"));
+        }
+        Ok(())
+    }
+}
+
+/// Progress of a running benchmark, for a CLI bar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchProgress {
+    /// What is running, e.g. "engine settling, 2 threads" or "lammps settled, 2 ranks".
+    pub stage: String,
+    /// Stages finished so far.
+    pub done: usize,
+    /// Stages in total.
+    pub total: usize,
+}
+
+/// One measurement of the LAMMPS peer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeerResult {
+    /// LAMMPS "Loop time" \[s\].
+    pub loop_s: f64,
+    /// Steps of that loop.
+    pub steps: u64,
+    /// Particle-steps/s (or pairs/s for the gravity-alone row).
+    pub rate: f64,
+}
+
+/// One row of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchRow {
+    /// Case.
+    pub case: BenchCase,
+    /// Rayon threads (engine) = MPI ranks (LAMMPS).
+    pub threads: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Engine wall time of the timed steps \[s\].
+    pub engine_s: f64,
+    /// Engine particle-steps/s.
+    pub engine_particle_steps_per_s: f64,
+    /// Engine N² pair interactions/s (direct gravity cases: N(N−1)/2 per refresh).
+    pub engine_pairs_per_s: Option<f64>,
+    /// Mean coordination number (2 × body–body contacts / N) at the end.
+    pub coordination: f64,
+    /// LAMMPS peer (same case, same steps, as many MPI ranks as threads).
+    pub lammps: Option<PeerResult>,
+}
+
+impl BenchRow {
+    /// Engine ÷ LAMMPS particle-steps/s (> 1: engine faster).
+    pub fn ratio(&self) -> Option<f64> {
+        self.lammps
+            .as_ref()
+            .map(|p| self.engine_particle_steps_per_s / p.rate)
+    }
+}
+
+/// Gravity alone (no contacts), engine direct N² vs LAMMPS `coul/cut` emulation, pairs/s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GravityAloneRow {
+    /// Threads / ranks.
+    pub threads: usize,
+    /// Evaluations timed.
+    pub evaluations: u64,
+    /// Engine N(N−1)/2 pair interactions/s.
+    pub engine_pairs_per_s: f64,
+    /// LAMMPS (`in.gravity.lmp -var mode gravonly`), pairs/s.
+    pub lammps: Option<PeerResult>,
+}
+
+/// Result of [`run_bench`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchReport {
+    /// Bodies (spheres).
+    pub n_bodies: usize,
+    /// Rows in (case, threads) order.
+    pub rows: Vec<BenchRow>,
+    /// Gravity-alone rows (when a direct gravity case was selected).
+    pub gravity_alone: Vec<GravityAloneRow>,
+    /// LAMMPS version line, or why the peer did not run.
+    pub lammps_note: String,
+    /// Rayon/CPU notes (logical CPUs seen).
+    pub cpus: usize,
+}
+
+fn sci(x: f64) -> String {
+    format!("{x:.3e}")
+}
+
+impl fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "rubble bench: LAMMPS granular-bridge scene, {} spheres, dt = {} s, skin = {} m, {} CPUs",
+            self.n_bodies, BENCH_DT_S, BENCH_SKIN_M, self.cpus
+        )?;
+        writeln!(f, "LAMMPS peer: {}", self.lammps_note)?;
+        writeln!(
+            f,
+            "{:<16} {:>3} {:>6} {:>9} {:>14} {:>14} {:>7} {:>14} {:>8}",
+            "case",
+            "thr",
+            "steps",
+            "engine s",
+            "part-steps/s",
+            "N2 pairs/s",
+            "Z",
+            "LAMMPS p-s/s",
+            "ratio"
+        )?;
+        for r in &self.rows {
+            writeln!(
+                f,
+                "{:<16} {:>3} {:>6} {:>9.3} {:>14} {:>14} {:>7.3} {:>14} {:>8}",
+                r.case.name(),
+                r.threads,
+                r.steps,
+                r.engine_s,
+                sci(r.engine_particle_steps_per_s),
+                r.engine_pairs_per_s.map(sci).unwrap_or_else(|| "-".into()),
+                r.coordination,
+                r.lammps
+                    .as_ref()
+                    .map(|p| sci(p.rate))
+                    .unwrap_or_else(|| "-".into()),
+                r.ratio()
+                    .map(|x| format!("{x:.2}"))
+                    .unwrap_or_else(|| "-".into()),
+            )?;
+        }
+        if !self.gravity_alone.is_empty() {
+            writeln!(
+                f,
+                "gravity alone (direct N^2, N(N-1)/2 pairs per evaluation):"
+            )?;
+            writeln!(
+                f,
+                "{:<16} {:>3} {:>6} {:>14} {:>14} {:>8}",
+                "", "thr", "evals", "engine pairs/s", "LAMMPS pairs/s", "ratio"
+            )?;
+            for g in &self.gravity_alone {
+                writeln!(
+                    f,
+                    "{:<16} {:>3} {:>6} {:>14} {:>14} {:>8}",
+                    "grav-alone",
+                    g.threads,
+                    g.evaluations,
+                    sci(g.engine_pairs_per_s),
+                    g.lammps
+                        .as_ref()
+                        .map(|p| sci(p.rate))
+                        .unwrap_or_else(|| "-".into()),
+                    g.lammps
+                        .as_ref()
+                        .map(|p| format!("{:.2}", g.engine_pairs_per_s / p.rate))
+                        .unwrap_or_else(|| "-".into()),
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The bench scene, built from a LAMMPS data file (lattice or settled pile).
+fn bench_simulation(
+    data: &LammpsData,
+    gravity: Option<(GravityMode, u32)>,
+) -> Result<Simulation<LinearHistory, NoCohesion>> {
+    let bodies = bodies_from_lammps(data);
+    let mut terms = BodyTerms {
+        harmonic: vec![central_pull(BRIDGE_CENTRE, BENCH_GEPS_J_M2)],
+        ..Default::default()
+    };
+    if let Some((mode, k)) = gravity {
+        let mut g = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, mode);
+        g.refresh_every = k;
+        g.validate()?;
+        terms.gravity = Some(g);
+    }
+    Simulation::new(
+        bodies,
+        model_a_law(),
+        bridge_walls(&BOULDER_CENTRES, BOULDER_RADIUS_M),
+        terms,
+        Some(periodic_box(data)),
+        Some(BENCH_DT_S),
+        BENCH_SKIN_M,
+    )
+}
+
+/// Pile as a LAMMPS data set (what LAMMPS's `read_data settled_A.data` would see).
+fn to_lammps_data(bodies: &Bodies, like: &LammpsData) -> LammpsData {
+    use crate::io::LammpsAtom;
+    LammpsData {
+        lo: like.lo,
+        hi: like.hi,
+        atoms: (0..bodies.len())
+            .map(|i| LammpsAtom {
+                id: like.atoms[i].id,
+                atom_type: 1,
+                diameter_m: like.atoms[i].diameter_m,
+                density_kg_m3: like.atoms[i].density_kg_m3,
+                pos: bodies.pos[i],
+                vel: bodies.vel[i],
+                omega: bodies.omega[i],
+            })
+            .collect(),
+    }
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| invalid("threads", threads, &format!("rayon pool failed: {e}")))
+}
+
+fn coordination(sim: &Simulation<LinearHistory, NoCohesion>) -> f64 {
+    let c = sim.contact_counts();
+    2.0 * (c.compression + c.tension) as f64 / sim.bodies.len() as f64
+}
+
+fn pairs(n: usize) -> f64 {
+    let n = n as f64;
+    0.5 * n * (n - 1.0)
+}
+
+/// Run the benchmark. `progress` is told each stage before it starts.
+pub fn run_bench(
+    opts: &BenchOptions,
+    progress: &mut dyn FnMut(BenchProgress),
+) -> Result<BenchReport> {
+    opts.validate()?;
+    let lammps_dir = opts.shared_bench_dir.join("lammps");
+    let lattice_path = lammps_dir.join("lattice_init.data");
+    let lattice = read_lammps_data(&lattice_path)?;
+    let n = lattice.atoms.len();
+    let mut cases = opts.cases.clone();
+    cases.sort();
+    cases.dedup();
+    let peer = match opts.lammps {
+        PeerMode::Never => None,
+        PeerMode::Auto | PeerMode::Require => match Lammps::find(&lammps_dir) {
+            Ok(p) => Some(p),
+            Err(e) if opts.lammps == PeerMode::Require => return Err(e),
+            Err(_) => None,
+        },
+    };
+    let need_pile = cases.iter().any(|&c| c != BenchCase::Settling);
+    let direct = cases.contains(&BenchCase::GravityDirect);
+    let engine_stages = cases.len() * opts.threads.len()
+        + usize::from(need_pile && !cases.contains(&BenchCase::Settling))
+        + usize::from(direct) * opts.threads.len();
+    let peer_stages = if peer.is_some() {
+        (usize::from(need_pile || cases.contains(&BenchCase::Settling))
+            + usize::from(cases.contains(&BenchCase::Settled))
+            + 2 * usize::from(direct))
+            * opts.threads.len()
+    } else {
+        0
+    };
+    let total = engine_stages + peer_stages;
+    let mut done = 0usize;
+    let mut tell = |stage: String, done: &mut usize| {
+        progress(BenchProgress {
+            stage,
+            done: *done,
+            total,
+        });
+        *done += 1;
+    };
+
+    // --- engine ---
+    let mut rows: Vec<BenchRow> = Vec::new();
+    let mut pile: Option<LammpsData> = None;
+    if cases.contains(&BenchCase::Settling) {
+        for &t in &opts.threads {
+            tell(format!("engine settling, {t} threads"), &mut done);
+            let (row, bodies) = pool(t)?.install(|| -> Result<(BenchRow, Bodies)> {
+                let mut sim = bench_simulation(&lattice, None)?;
+                let t0 = Instant::now();
+                sim.run(opts.steps)?;
+                let secs = t0.elapsed().as_secs_f64();
+                let row = BenchRow {
+                    case: BenchCase::Settling,
+                    threads: t,
+                    steps: opts.steps,
+                    engine_s: secs,
+                    engine_particle_steps_per_s: (n as u64 * opts.steps) as f64 / secs,
+                    engine_pairs_per_s: None,
+                    coordination: coordination(&sim),
+                    lammps: None,
+                };
+                Ok((row, sim.bodies))
+            })?;
+            rows.push(row);
+            // Deterministic for any thread count: every run leaves the same pile.
+            pile.get_or_insert_with(|| to_lammps_data(&bodies, &lattice));
+        }
+    } else if need_pile {
+        tell("engine: settling the pile (untimed)".into(), &mut done);
+        let bodies = pool(opts.threads[0])?.install(|| -> Result<Bodies> {
+            let mut sim = bench_simulation(&lattice, None)?;
+            sim.run(opts.steps)?;
+            Ok(sim.bodies)
+        })?;
+        pile = Some(to_lammps_data(&bodies, &lattice));
+    }
+    for &case in cases.iter().filter(|&&c| c != BenchCase::Settling) {
+        let pile = pile.as_ref().expect("pile settled above");
+        let steps = if case.gravity().is_some() {
+            opts.gravity_steps
+        } else {
+            opts.steps
+        };
+        for &t in &opts.threads {
+            tell(format!("engine {}, {t} threads", case.name()), &mut done);
+            let row = pool(t)?.install(|| -> Result<BenchRow> {
+                let mut sim = bench_simulation(pile, case.gravity())?;
+                let t0 = Instant::now();
+                sim.run(steps)?;
+                let secs = t0.elapsed().as_secs_f64();
+                let pairs_per_s = match case.gravity() {
+                    Some((GravityMode::Direct, k)) => {
+                        Some(pairs(n) * (steps as f64 / k as f64).ceil() / secs)
+                    }
+                    _ => None,
+                };
+                Ok(BenchRow {
+                    case,
+                    threads: t,
+                    steps,
+                    engine_s: secs,
+                    engine_particle_steps_per_s: (n as u64 * steps) as f64 / secs,
+                    engine_pairs_per_s: pairs_per_s,
+                    coordination: coordination(&sim),
+                    lammps: None,
+                })
+            })?;
+            rows.push(row);
+        }
+    }
+    let mut gravity_alone = Vec::new();
+    if direct {
+        let pile = pile.as_ref().expect("pile settled above");
+        let bodies = bodies_from_lammps(pile);
+        let g = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, GravityMode::Direct);
+        for &t in &opts.threads {
+            tell(format!("engine gravity alone, {t} threads"), &mut done);
+            let secs = pool(t)?.install(|| {
+                let mut acc = vec![DVec3::ZERO; n];
+                g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
+                let t0 = Instant::now();
+                for _ in 0..opts.gravity_steps {
+                    g.accelerations(&bodies, &mut acc);
+                }
+                t0.elapsed().as_secs_f64()
+            });
+            gravity_alone.push(GravityAloneRow {
+                threads: t,
+                evaluations: opts.gravity_steps,
+                engine_pairs_per_s: pairs(n) * opts.gravity_steps as f64 / secs,
+                lammps: None,
+            });
+        }
+    }
+
+    // --- LAMMPS peer, back to back on the same start states ---
+    let lammps_note = match &peer {
+        None => match opts.lammps {
+            PeerMode::Never => "not run (disabled)".to_string(),
+            _ => "not run (`lmp` not on PATH)".to_string(),
+        },
+        Some(p) => {
+            let work = tempfile_dir()?;
+            p.stage(work.path())?;
+            let wpath = work.path();
+            if let Some(pile) = &pile {
+                // The engine's pile, so both settled runs start from the same state.
+                write_pile(&wpath.join("settled_engine.data"), pile)?;
+                write_hybrid(
+                    &wpath.join("settled_engine.data"),
+                    &wpath.join("settled_engine_hybrid.data"),
+                )?;
+            }
+            for &t in &opts.threads {
+                if cases.contains(&BenchCase::Settling) {
+                    tell(format!("lammps settling, {t} ranks"), &mut done);
+                    let r = p.run(
+                        wpath,
+                        t,
+                        &["-in", "in.bridge.lmp", "-var", "model", "A"],
+                        opts.steps,
+                        n,
+                    )?;
+                    set_peer(&mut rows, BenchCase::Settling, t, r);
+                }
+                if cases.contains(&BenchCase::Settled) {
+                    tell(format!("lammps settled, {t} ranks"), &mut done);
+                    let r = p.run(
+                        wpath,
+                        t,
+                        &[
+                            "-in",
+                            "in.bridge.lmp",
+                            "-var",
+                            "model",
+                            "A",
+                            "-var",
+                            "init",
+                            "settled_engine.data",
+                        ],
+                        opts.steps,
+                        n,
+                    )?;
+                    set_peer(&mut rows, BenchCase::Settled, t, r);
+                }
+                if direct {
+                    tell(
+                        format!("lammps contacts + N^2 gravity, {t} ranks"),
+                        &mut done,
+                    );
+                    let r = p.run(
+                        wpath,
+                        t,
+                        &[
+                            "-in",
+                            "in.gravity.lmp",
+                            "-var",
+                            "mode",
+                            "full",
+                            "-var",
+                            "data",
+                            "settled_engine_hybrid.data",
+                        ],
+                        opts.gravity_steps,
+                        n,
+                    )?;
+                    set_peer(&mut rows, BenchCase::GravityDirect, t, r);
+                    tell(format!("lammps N^2 gravity alone, {t} ranks"), &mut done);
+                    let mut r = p.run(
+                        wpath,
+                        t,
+                        &[
+                            "-in",
+                            "in.gravity.lmp",
+                            "-var",
+                            "mode",
+                            "gravonly",
+                            "-var",
+                            "data",
+                            "settled_engine_hybrid.data",
+                        ],
+                        opts.gravity_steps,
+                        n,
+                    )?;
+                    r.rate = pairs(n) * r.steps as f64 / r.loop_s;
+                    if let Some(g) = gravity_alone.iter_mut().find(|g| g.threads == t) {
+                        g.lammps = Some(r);
+                    }
+                }
+            }
+            p.version.clone()
+        }
+    };
+    Ok(BenchReport {
+        n_bodies: n,
+        rows,
+        gravity_alone,
+        lammps_note,
+        cpus: std::thread::available_parallelism()
+            .map(|c| c.get())
+            .unwrap_or(1),
+    })
+}
+
+fn set_peer(rows: &mut [BenchRow], case: BenchCase, threads: usize, r: PeerResult) {
+    if let Some(row) = rows
+        .iter_mut()
+        .find(|x| x.case == case && x.threads == threads)
+    {
+        row.lammps = Some(r);
+    }
+}
+
+fn write_pile(path: &Path, pile: &LammpsData) -> Result<()> {
+    let b = bodies_from_lammps(pile);
+    let pbc = periodic_box(pile);
+    write_lammps_data(
+        path,
+        &b,
+        pile.lo,
+        pile.hi,
+        Some(&pbc),
+        "rubble bench settled pile",
+    )
+}
+
+/// `to_hybrid.py` in Rust (no Python needed): `atom_style sphere` → `hybrid sphere charge`
+/// (`id type x y z diameter density q`, q = 0; `in.gravity.lmp` sets q from the mass).
+fn write_hybrid(src: &Path, dst: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(src).map_err(|e| io_err(src, e))?;
+    let mut out = String::with_capacity(text.len() + text.len() / 8);
+    let mut sec = "";
+    for line in text.lines() {
+        let s = line.trim();
+        if s.starts_with("Atoms") {
+            out.push_str("Atoms # hybrid\n");
+            sec = "atoms";
+            continue;
+        }
+        if s.starts_with("Velocities") {
+            sec = "vel";
+        } else if sec == "atoms" && !s.is_empty() {
+            let f: Vec<&str> = s.split_whitespace().collect();
+            if f.len() >= 7 {
+                out.push_str(&format!(
+                    "{} {} {} {} {} {} {} 0.0\n",
+                    f[0], f[1], f[4], f[5], f[6], f[2], f[3]
+                ));
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    std::fs::write(dst, out).map_err(|e| io_err(dst, e))
+}
+
+/// Temporary folder removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tempfile_dir() -> Result<TempDir> {
+    let base = std::env::temp_dir().join(format!("rubble-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&base).map_err(|e| io_err(&base, e))?;
+    Ok(TempDir(base))
+}
+
+/// The LAMMPS peer: `lmp` on PATH plus the shared inputs.
+struct Lammps {
+    src_dir: PathBuf,
+    version: String,
+}
+
+impl Lammps {
+    fn find(src_dir: &Path) -> Result<Self> {
+        let out = Command::new("lmp")
+            .arg("-h")
+            .output()
+            .map_err(|e| io_err(Path::new("lmp"), e))?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let version = text
+            .lines()
+            .find(|l| l.contains("Large-scale Atomic"))
+            .map(|l| {
+                l.trim()
+                    .trim_start_matches(
+                        "Large-scale Atomic/Molecular Massively Parallel Simulator - ",
+                    )
+                    .to_string()
+            })
+            .unwrap_or_else(|| "lmp (version unknown)".into());
+        for f in ["in.bridge.lmp", "in.gravity.lmp", "contact_model.inc"] {
+            let p = src_dir.join(f);
+            if !p.is_file() {
+                return Err(io_err(
+                    &p,
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "LAMMPS bench input missing"),
+                ));
+            }
+        }
+        Ok(Self {
+            src_dir: src_dir.to_path_buf(),
+            version: format!("LAMMPS {version}"),
+        })
+    }
+
+    /// Copy the shared inputs into `dst` (the peer writes logs and data there).
+    fn stage(&self, dst: &Path) -> Result<()> {
+        let rd = std::fs::read_dir(&self.src_dir).map_err(|e| io_err(&self.src_dir, e))?;
+        for entry in rd {
+            let entry = entry.map_err(|e| io_err(&self.src_dir, e))?;
+            let p = entry.path();
+            if p.is_file() {
+                let to = dst.join(entry.file_name());
+                std::fs::copy(&p, &to).map_err(|e| io_err(&to, e))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn run(
+        &self,
+        cwd: &Path,
+        ranks: usize,
+        args: &[&str],
+        steps: u64,
+        n: usize,
+    ) -> Result<PeerResult> {
+        let steps_s = steps.to_string();
+        let mut cmd = if ranks == 1 {
+            Command::new("lmp")
+        } else {
+            let mut c = Command::new("mpirun");
+            c.args([
+                "--allow-run-as-root",
+                "-np",
+                &ranks.to_string(),
+                "--bind-to",
+                "core",
+                "lmp",
+            ]);
+            c
+        };
+        cmd.current_dir(cwd)
+            .args(["-nocite", "-screen", "none", "-log", "log.bench"])
+            .args(args)
+            .args(["-var", "nsteps", &steps_s]);
+        let log = cwd.join("log.bench");
+        let _ = std::fs::remove_file(&log);
+        let out = cmd.output().map_err(|e| io_err(Path::new("lmp"), e))?;
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let loop_line = text.lines().rev().find(|l| l.starts_with("Loop time of"));
+        let failed = |why: String| DemError::Scene {
+            key: "lammps".into(),
+            message: format!(
+                "`lmp {}` {why}; stderr: {}",
+                args.join(" "),
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            ),
+        };
+        if !out.status.success() {
+            return Err(failed(format!("exited with {}", out.status)));
+        }
+        let line = loop_line.ok_or_else(|| failed("printed no `Loop time of` line".into()))?;
+        parse_loop_time(line, n).ok_or_else(|| failed(format!("unparsable line `{line}`")))
+    }
+}
+
+/// Parse `Loop time of 12.3 on 2 procs for 20000 steps with 5000 atoms` into a [`PeerResult`]
+/// (rate = atoms × steps / loop time).
+pub fn parse_loop_time(line: &str, n: usize) -> Option<PeerResult> {
+    let f: Vec<&str> = line.split_whitespace().collect();
+    let loop_s: f64 = f.get(3)?.parse().ok()?;
+    let steps: u64 = f.get(8)?.parse().ok()?;
+    let atoms: usize = f.get(11).and_then(|s| s.parse().ok()).unwrap_or(n);
+    (loop_s > 0.0).then(|| PeerResult {
+        loop_s,
+        steps,
+        rate: (atoms as u64 * steps) as f64 / loop_s,
+    })
+}
