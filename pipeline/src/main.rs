@@ -62,12 +62,29 @@ enum Command {
         #[arg(long, default_value = "paper", env = "PROFILE")]
         profile: String,
     },
+    /// DEM scenes outside the DAG.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
     /// Delete the cache (and with --outputs the output folder).
     Clean {
         #[arg(long)]
         outputs: bool,
         #[arg(long, default_value = "out")]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Run one scene file (TOML; see crates/dem/scenes/) and write the outputs it declares
+    /// (CSV time series, VTK snapshots for ParaView, final state).
+    Run {
+        file: PathBuf,
+        /// Worker threads (results are bitwise identical whatever the count).
+        #[arg(long, default_value_t = default_jobs())]
+        threads: usize,
     },
 }
 
@@ -213,6 +230,9 @@ fn real_main() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Scene {
+            command: SceneCommand::Run { file, threads },
+        } => run_scene(&file, threads),
         Command::Clean { outputs, out } => {
             if cache_dir.exists() {
                 std::fs::remove_dir_all(&cache_dir)
@@ -230,4 +250,49 @@ fn real_main() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+fn run_scene(file: &Path, threads: usize) -> Result<ExitCode> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    let scene = rubble_dem::Scene::from_toml_file(file)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()?;
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>28} [{bar:30}] {percent:>3}% ({elapsed}, ETA {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let t0 = Instant::now();
+    let summary = pool.install(|| {
+        rubble_dem::run_scene(&scene, &mut |p| {
+            bar.set_message(format!(
+                "phase {}/{} t = {:.1} s",
+                p.phase + 1,
+                p.phases,
+                p.time_s
+            ));
+            bar.set_position(
+                (1000.0 * (p.phase as f64 + p.phase_fraction) / p.phases.max(1) as f64) as u64,
+            );
+        })
+    });
+    bar.finish_and_clear();
+    let summary = summary.with_context(|| format!("running scene {}", file.display()))?;
+    eprintln!(
+        "{}: {} bodies, dt = {:.3e} s (t_c = {:.3e} s), {} steps to t = {:.3} s in {:.2} s wall; KE = {:.3e} J; {} neighbour-list builds",
+        file.display(), summary.n_bodies, summary.dt_s, summary.t_c_s, summary.steps, summary.time_s,
+        t0.elapsed().as_secs_f64(), summary.kinetic_energy_j, summary.neighbor_builds
+    );
+    for ph in &summary.phases {
+        eprintln!(
+            "  phase {:<10} {:>9} steps, ends at {:.3} s: {}",
+            ph.kind, ph.steps, ph.end_time_s, ph.reason
+        );
+    }
+    for f in &summary.files {
+        eprintln!("  wrote {}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }
