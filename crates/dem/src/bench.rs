@@ -332,7 +332,7 @@ impl fmt::Display for BenchReport {
             "steps",
             "engine s",
             "part-steps/s",
-            "N2 pairs/s",
+            "N2 pairs/s*",
             "Z",
             "LAMMPS p-s/s",
             "ratio"
@@ -357,6 +357,11 @@ impl fmt::Display for BenchReport {
                     .unwrap_or_else(|| "-".into()),
             )?;
         }
+        writeln!(
+            f,
+            "ratio = engine / LAMMPS at equal threads = MPI ranks; Z = 2 contacts / N at the end; \
+             * N(N-1)/2 gravity pairs per refresh over the whole step time (contacts included)"
+        )?;
         if !self.gravity_alone.is_empty() {
             writeln!(
                 f,
@@ -549,9 +554,10 @@ pub fn run_bench(
                 let t0 = Instant::now();
                 sim.run(steps)?;
                 let secs = t0.elapsed().as_secs_f64();
+                // The setup evaluation is untimed; the timed steps refresh at steps k, 2k, ...
                 let pairs_per_s = match case.gravity() {
                     Some((GravityMode::Direct, k)) => {
-                        Some(pairs(n) * (steps as f64 / k as f64).ceil() / secs)
+                        Some(pairs(n) * (steps / k as u64) as f64 / secs)
                     }
                     _ => None,
                 };
@@ -772,7 +778,9 @@ impl Drop for TempDir {
 }
 
 fn tempfile_dir() -> Result<TempDir> {
-    let base = std::env::temp_dir().join(format!("rubble-bench-{}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let base = std::env::temp_dir().join(format!("rubble-bench-{}-{k}", std::process::id()));
     std::fs::create_dir_all(&base).map_err(|e| io_err(&base, e))?;
     Ok(TempDir(base))
 }
@@ -893,4 +901,148 @@ pub fn parse_loop_time(line: &str, n: usize) -> Option<PeerResult> {
         steps,
         rate: (atoms as u64 * steps) as f64 / loop_s,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_lammps_loop_time() {
+        let r = parse_loop_time(
+            "Loop time of 12.5 on 2 procs for 20000 steps with 5000 atoms",
+            1,
+        )
+        .unwrap();
+        assert_eq!(r.steps, 20000);
+        assert_eq!(r.loop_s, 12.5);
+        assert_eq!(r.rate, 5000.0 * 20000.0 / 12.5);
+        assert!(parse_loop_time("Loop time of x on 2 procs", 1).is_none());
+        assert!(parse_loop_time("Loop time of 0 on 1 procs for 5 steps with 3 atoms", 3).is_none());
+    }
+
+    #[test]
+    fn options_are_validated_with_named_parameters() {
+        assert!(BenchOptions::default().validate().is_ok());
+        let bad = |o: BenchOptions, name: &str| {
+            let e = o.validate().unwrap_err().to_string();
+            assert!(e.contains(name), "{e}");
+        };
+        bad(
+            BenchOptions {
+                steps: 0,
+                ..Default::default()
+            },
+            "steps",
+        );
+        bad(
+            BenchOptions {
+                threads: vec![1, 0],
+                ..Default::default()
+            },
+            "threads",
+        );
+        bad(
+            BenchOptions {
+                cases: vec![],
+                ..Default::default()
+            },
+            "cases",
+        );
+        assert!(BenchCase::parse("grav-tree").is_ok());
+        assert!(BenchCase::parse("nope")
+            .unwrap_err()
+            .to_string()
+            .contains("bench case"));
+    }
+
+    #[test]
+    fn hybrid_conversion_matches_to_hybrid_py_columns() {
+        let dir = tempfile_dir().unwrap();
+        let src = dir.path().join("a.data");
+        let dst = dir.path().join("b.data");
+        std::fs::write(
+            &src,
+            "title\n\n1 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\n\
+             Atoms # sphere\n\n7 1 0.02 3200 0.1 0.2 0.3 0 0 0\n\nVelocities\n\n7 1 2 3 4 5 6\n",
+        )
+        .unwrap();
+        write_hybrid(&src, &dst).unwrap();
+        let out = std::fs::read_to_string(&dst).unwrap();
+        assert!(out.contains("Atoms # hybrid\n"), "{out}");
+        assert!(out.contains("\n7 1 0.1 0.2 0.3 0.02 3200 0.0\n"), "{out}");
+        assert!(out.contains("\n7 1 2 3 4 5 6\n"), "{out}");
+    }
+
+    /// LAMMPS's mass expression, independent of the engine's `push_sphere`.
+    #[test]
+    fn lammps_bodies_use_lammps_mass_and_radius() {
+        use crate::io::LammpsAtom;
+        let d = LammpsData {
+            lo: DVec3::ZERO,
+            hi: DVec3::ONE,
+            atoms: vec![LammpsAtom {
+                id: 3,
+                atom_type: 1,
+                diameter_m: 0.025,
+                density_kg_m3: 3200.0,
+                pos: DVec3::splat(0.5),
+                vel: DVec3::X,
+                omega: DVec3::Y,
+            }],
+        };
+        let b = bodies_from_lammps(&d);
+        assert_eq!(b.radius[0], 0.0125);
+        let m = 3200.0 * (4.0 / 3.0) * std::f64::consts::PI * 0.0125f64.powi(3);
+        assert!((b.mass[0] - m).abs() < 1e-15 * m);
+        assert_eq!((b.vel[0], b.omega[0]), (DVec3::X, DVec3::Y));
+    }
+
+    /// A short run of every case on the real bench scene (skipped where `shared/bench` is absent).
+    #[test]
+    fn short_bench_runs_every_case_deterministically() {
+        let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/bench");
+        if !shared.join("lammps/lattice_init.data").is_file() {
+            eprintln!("skipped: {} not found", shared.display());
+            return;
+        }
+        let o = BenchOptions {
+            steps: 30,
+            gravity_steps: 10,
+            threads: vec![1, 2],
+            lammps: PeerMode::Never,
+            shared_bench_dir: shared,
+            ..Default::default()
+        };
+        let mut stages = Vec::new();
+        let r = run_bench(&o, &mut |p| stages.push(p)).unwrap();
+        assert_eq!(r.n_bodies, 5000);
+        assert_eq!(r.rows.len(), 10);
+        assert_eq!(r.gravity_alone.len(), 2);
+        assert_eq!(stages.len(), stages.last().unwrap().total);
+        for row in &r.rows {
+            assert!(
+                row.engine_particle_steps_per_s.is_finite()
+                    && row.engine_particle_steps_per_s > 0.0
+            );
+            assert!(row.lammps.is_none() && row.ratio().is_none());
+        }
+        // Same physics on 1 and 2 threads: identical contact networks.
+        for pair in r.rows.chunks(2) {
+            assert_eq!(pair[0].case, pair[1].case);
+            assert_eq!(pair[0].coordination, pair[1].coordination);
+        }
+        // 10 steps at refresh 10: exactly one timed N^2 evaluation.
+        let k10 = r
+            .rows
+            .iter()
+            .find(|x| x.case == BenchCase::GravityDirectRefresh10)
+            .unwrap();
+        assert!(k10.engine_pairs_per_s.unwrap() > 0.0);
+        let text = r.to_string();
+        for c in BenchCase::ALL {
+            assert!(text.contains(c.name()), "{text}");
+        }
+        assert!(text.contains("not run (disabled)"));
+    }
 }

@@ -305,6 +305,8 @@ fn crosscheck(scene: Scene) -> Diff {
     d
 }
 
+/// Negated comparisons on purpose: a NaN difference must fail.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn within_tolerance(d: &Diff) -> std::result::Result<(), String> {
     if !(d.pos_max < TOL_POS) {
         return Err(format!("max |dx|/r_mean = {:e} >= {TOL_POS:e}", d.pos_max));
