@@ -304,7 +304,7 @@ pub fn write_vtk_bodies(path: &Path, bodies: &Bodies) -> Result<()> {
 pub fn write_vtk_contacts(path: &Path, bodies: &Bodies, ws: &Workspace) -> Result<()> {
     let nl: &NeighborList = &ws.nlist;
     let active: Vec<usize> = (0..nl.len())
-        .filter(|&p| ws.pair_out[p].kind != ContactKind::None)
+        .filter(|&p| ws.pair_kind[p] != ContactKind::None)
         .collect();
     let n = bodies.len();
     let mut s = String::new();
@@ -322,15 +322,11 @@ pub fn write_vtk_contacts(path: &Path, bodies: &Bodies, ws: &Workspace) -> Resul
         active.len()
     );
     for &p in &active {
-        let _ = writeln!(s, "{}", ws.pair_out[p].fn_net);
+        let _ = writeln!(s, "{}", ws.pair_fn[p]);
     }
     let _ = writeln!(s, "SCALARS tension int 1\nLOOKUP_TABLE default");
     for &p in &active {
-        let _ = writeln!(
-            s,
-            "{}",
-            (ws.pair_out[p].kind == ContactKind::Tension) as i32
-        );
+        let _ = writeln!(s, "{}", (ws.pair_kind[p] == ContactKind::Tension) as i32);
     }
     std::fs::write(path, s).map_err(|e| io_err(path, e))
 }

@@ -67,11 +67,17 @@ pub struct NeighborList {
     pub state: Vec<ContactState>,
     /// CSR by first body: pairs of body i are `row_start[i]..row_start[i+1]`.
     pub row_start: Vec<u32>,
-    /// CSR of incident pairs: entries `inc_start[b]..inc_start[b+1]` of `inc`, each
-    /// `(pair << 1) | side` (side 0: b is i, 1: b is j), in increasing pair order.
-    pub inc_start: Vec<u32>,
-    /// See `inc_start`.
-    pub inc: Vec<u32>,
+    /// Pairs whose first body lies in body block k (bodies `k*BODY_BLOCK..`) are
+    /// `block_pair_start[k]..block_pair_start[k+1]` (pairs are sorted by i).
+    pub block_pair_start: Vec<u32>,
+    /// "Cross" pairs are those whose second body lies in a later block than the first; they are
+    /// numbered 0.. in pair order, and block k owns slots `cross_block_start[k]..[k+1]`.
+    pub cross_block_start: Vec<u32>,
+    /// CSR by second body of the cross slots: body b receives `cross[cross_start[b]..cross_start[b+1]]`,
+    /// in increasing pair order.
+    pub cross_start: Vec<u32>,
+    /// See `cross_start`.
+    pub cross: Vec<u32>,
     /// Positions at the last build.
     pub ref_pos: Vec<DVec3>,
     /// Skin distance \[m\].
@@ -79,6 +85,12 @@ pub struct NeighborList {
     /// Number of builds so far.
     pub builds: u64,
 }
+
+/// Bodies are grouped in fixed blocks of this many consecutive ids for the force pass: pair
+/// forces are accumulated per block in pair order, and only pairs reaching into a later block
+/// go through a buffer. The block size is a constant (never the thread count), so the summation
+/// order, hence every result bit, is the same for any number of threads.
+pub const BODY_BLOCK: usize = 256;
 
 const HASH_X: i64 = 73_856_093;
 const HASH_Y: i64 = 19_349_663;
@@ -304,26 +316,45 @@ impl NeighborList {
             row_start[i + 1] += row_start[i];
         }
         self.row_start = row_start;
-        // Incident CSR.
-        let mut inc_start = vec![0u32; n + 1];
-        for p in 0..self.pi.len() {
-            inc_start[self.pi[p] as usize + 1] += 1;
-            inc_start[self.pj[p] as usize + 1] += 1;
+        // Block ranges and the cross-pair CSR (see `BODY_BLOCK`).
+        let nblocks = n.div_ceil(BODY_BLOCK);
+        self.block_pair_start.clear();
+        self.block_pair_start
+            .extend((0..=nblocks).map(|k| self.row_start[(k * BODY_BLOCK).min(n)]));
+        let mut cross_start = vec![0u32; n + 1];
+        let mut cross_block_start = vec![0u32; nblocks + 1];
+        for k in 0..nblocks {
+            let (a, b) = (
+                self.block_pair_start[k] as usize,
+                self.block_pair_start[k + 1] as usize,
+            );
+            let mut c = 0u32;
+            for p in a..b {
+                let j = self.pj[p] as usize;
+                if j / BODY_BLOCK != k {
+                    cross_start[j + 1] += 1;
+                    c += 1;
+                }
+            }
+            cross_block_start[k + 1] = cross_block_start[k] + c;
         }
         for i in 0..n {
-            inc_start[i + 1] += inc_start[i];
+            cross_start[i + 1] += cross_start[i];
         }
-        let mut fillp = inc_start.clone();
-        let mut inc = vec![0u32; 2 * self.pi.len()];
+        let mut fillc = cross_start.clone();
+        let mut cross = vec![0u32; cross_start[n] as usize];
+        let mut slot = 0u32;
         for p in 0..self.pi.len() {
             let (i, j) = (self.pi[p] as usize, self.pj[p] as usize);
-            inc[fillp[i] as usize] = (p as u32) << 1;
-            fillp[i] += 1;
-            inc[fillp[j] as usize] = ((p as u32) << 1) | 1;
-            fillp[j] += 1;
+            if i / BODY_BLOCK != j / BODY_BLOCK {
+                cross[fillc[j] as usize] = slot;
+                fillc[j] += 1;
+                slot += 1;
+            }
         }
-        self.inc_start = inc_start;
-        self.inc = inc;
+        self.cross_start = cross_start;
+        self.cross_block_start = cross_block_start;
+        self.cross = cross;
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         self.builds += 1;

@@ -2,8 +2,8 @@
 //! boundary, workspace), like rapier's `PhysicsPipeline::step`; [`Simulation`] is a thin owner of
 //! those pieces for convenience.
 //!
-//! Determinism: pair forces are computed in parallel into a pair-indexed buffer, then summed per
-//! body in the fixed order of the incident-pair CSR; reductions are serial or exact (max / any),
+//! Determinism: pair forces are accumulated per fixed block of body ids (`BODY_BLOCK`, never the
+//! thread count) in pair order, then cross-block shares in pair order; reductions are serial or exact (max / any),
 //! so results are bitwise identical for any rayon thread count.
 
 use crate::bodies::{Bodies, Constraint};
@@ -12,7 +12,7 @@ use crate::contact::{
 };
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
-use crate::neighbor::{separation, NeighborList, PeriodicBox};
+use crate::neighbor::{separation, NeighborList, PeriodicBox, BODY_BLOCK};
 use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp};
 use crate::walls::Wall;
 use glam::DVec3;
@@ -57,8 +57,12 @@ pub struct ContactCounts {
 pub struct Workspace {
     /// Neighbour list with contact histories.
     pub nlist: NeighborList,
-    /// Per-pair output of the last force evaluation.
-    pub pair_out: Vec<ContactOut>,
+    /// Per-pair net normal force of the last evaluation \[N\] (positive = compression).
+    pub pair_fn: Vec<f64>,
+    /// Per-pair kind of the last evaluation.
+    pub pair_kind: Vec<ContactKind>,
+    /// Cross-block pair shares for the second body: (force on i, r_j · tor), see `BODY_BLOCK`.
+    pub cross_out: Vec<(DVec3, DVec3)>,
     /// Per (body, wall) history, body-major.
     pub wall_state: Vec<ContactState>,
     /// Per (body, wall) kind of the last evaluation.
@@ -171,40 +175,90 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
         }
         ws.grav_age += 1;
     }
-    // 1. Pair forces into the pair-indexed buffer.
+    // 1. Pair forces, accumulated per body block in pair order (see `BODY_BLOCK`); a pair whose
+    //    second body lies in a later block leaves its share in the cross buffer instead.
+    let n = bodies.len();
     let np = ws.nlist.len();
-    ws.pair_out.resize(np, ContactOut::default());
+    ws.pair_fn.resize(np, 0.0);
+    ws.pair_kind.resize(np, ContactKind::None);
+    let nl = &mut ws.nlist;
+    ws.cross_out
+        .resize(nl.cross.len(), (DVec3::ZERO, DVec3::ZERO));
     {
         let pos = &bodies.pos;
         let vel = &bodies.vel;
         let omega = &bodies.omega;
         let rad = &bodies.radius;
         let im = &bodies.inv_mass;
-        let (pi, pj) = (&ws.nlist.pi, &ws.nlist.pj);
-        ws.pair_out
-            .par_iter_mut()
-            .with_min_len(1024)
-            .zip(ws.nlist.state.par_iter_mut())
+        let (pi, pj) = (&nl.pi[..], &nl.pj[..]);
+        // Split the pair-indexed buffers into per-block pieces (serial, one split per block).
+        let nblocks = n.div_ceil(BODY_BLOCK);
+        let mut tasks = Vec::with_capacity(nblocks);
+        let mut st_rest = &mut nl.state[..];
+        let mut fn_rest = &mut ws.pair_fn[..];
+        let mut kind_rest = &mut ws.pair_kind[..];
+        let mut cross_rest = &mut ws.cross_out[..];
+        for ((k, f), t) in bodies
+            .force
+            .chunks_mut(BODY_BLOCK)
             .enumerate()
-            .for_each(|(p, (out, st))| {
-                let i = pi[p] as usize;
-                let j = pj[p] as usize;
-                let del = separation(pbc, pos[i], pos[j]);
-                let (ri, rj) = (rad[i], rad[j]);
-                *out = law.evaluate_pair(
-                    del,
-                    ri,
-                    rj,
-                    vel[i] - vel[j],
-                    omega[i] * ri + omega[j] * rj,
-                    im[i],
-                    im[j],
-                    st,
-                    dt,
-                );
+            .zip(bodies.torque.chunks_mut(BODY_BLOCK))
+        {
+            let npk = (nl.block_pair_start[k + 1] - nl.block_pair_start[k]) as usize;
+            let nck = (nl.cross_block_start[k + 1] - nl.cross_block_start[k]) as usize;
+            let (st, r1) = std::mem::take(&mut st_rest).split_at_mut(npk);
+            let (fnv, r2) = std::mem::take(&mut fn_rest).split_at_mut(npk);
+            let (kd, r3) = std::mem::take(&mut kind_rest).split_at_mut(npk);
+            let (cr, r4) = std::mem::take(&mut cross_rest).split_at_mut(nck);
+            st_rest = r1;
+            fn_rest = r2;
+            kind_rest = r3;
+            cross_rest = r4;
+            tasks.push((k, f, t, st, fnv, kd, cr));
+        }
+        let bps = &nl.block_pair_start;
+        tasks
+            .into_par_iter()
+            .for_each(|(k, fblk, tblk, st, fnv, kd, cr)| {
+                let b0 = k * BODY_BLOCK;
+                let p0 = bps[k] as usize;
+                fblk.fill(DVec3::ZERO);
+                tblk.fill(DVec3::ZERO);
+                let mut c = 0;
+                for (q, st) in st.iter_mut().enumerate() {
+                    let p = p0 + q;
+                    let i = pi[p] as usize;
+                    let j = pj[p] as usize;
+                    let del = separation(pbc, pos[i], pos[j]);
+                    let (ri, rj) = (rad[i], rad[j]);
+                    let out = law.evaluate_pair(
+                        del,
+                        ri,
+                        rj,
+                        vel[i] - vel[j],
+                        omega[i] * ri + omega[j] * rj,
+                        im[i],
+                        im[j],
+                        st,
+                        dt,
+                    );
+                    fnv[q] = out.fn_net;
+                    kd[q] = out.kind;
+                    let li = i - b0;
+                    fblk[li] += out.f;
+                    tblk[li] -= out.tor * ri;
+                    let lj = j - b0;
+                    if lj < fblk.len() {
+                        fblk[lj] -= out.f;
+                        tblk[lj] -= out.tor * rj;
+                    } else {
+                        cr[c] = (out.f, out.tor * rj);
+                        c += 1;
+                    }
+                }
             });
     }
-    // 2. Per-body accumulation in CSR order, plus walls and body-force terms.
+    // 2. Per body: cross-block pair shares (pair order), walls, body-force terms.
     let nw = world.walls.len();
     let law_nc = ContactLaw {
         normal: law.normal,
@@ -213,9 +267,9 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
     };
     let terms = world.terms;
     let walls = world.walls;
-    let pair_out = &ws.pair_out;
-    let inc_start = &ws.nlist.inc_start;
-    let inc = &ws.nlist.inc;
+    let cross_out = &ws.cross_out;
+    let cross_start = &ws.nlist.cross_start;
+    let cross = &ws.nlist.cross;
     let grav = &ws.grav_acc;
     let has_grav = terms.gravity.is_some();
     let pos = &bodies.pos;
@@ -233,17 +287,13 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
         .zip(ws.wall_kind.par_chunks_mut(chunk))
         .enumerate()
         .for_each(|(b, (((f, t), wst), wk))| {
-            let mut fb = DVec3::ZERO;
-            let mut tb = DVec3::ZERO;
+            let mut fb = *f;
+            let mut tb = *t;
             let rb = rad[b];
-            for &e in &inc[inc_start[b] as usize..inc_start[b + 1] as usize] {
-                let o = &pair_out[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    fb += o.f;
-                } else {
-                    fb -= o.f;
-                }
-                tb -= o.tor * rb;
+            for &s in &cross[cross_start[b] as usize..cross_start[b + 1] as usize] {
+                let (cf, ct) = cross_out[s as usize];
+                fb -= cf;
+                tb -= ct;
             }
             for (w, wall) in walls.iter().enumerate() {
                 let extra = if wall.cohesive { law.range_m() } else { 0.0 };
@@ -611,8 +661,8 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
     /// Contact counts of the last force evaluation.
     pub fn contact_counts(&self) -> ContactCounts {
         let mut c = ContactCounts::default();
-        for o in &self.ws.pair_out {
-            match o.kind {
+        for k in &self.ws.pair_kind {
+            match k {
                 ContactKind::Compression => c.compression += 1,
                 ContactKind::Tension => c.tension += 1,
                 ContactKind::None => {}
@@ -671,5 +721,85 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
             }
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{LinearHistory, NormalSpringDashpot};
+
+    /// 1728 jostling spheres (several `BODY_BLOCK`s, so cross-block pairs exist): positions after
+    /// 300 steps must have identical bits for 1, 2 and 3 threads.
+    #[test]
+    fn cross_block_sums_are_thread_count_independent() {
+        let run = || {
+            let mut b = Bodies::new();
+            let mut s: u64 = 12345;
+            let mut rnd = || {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            for k in 0..1728 {
+                let (x, y, z) = (k % 12, (k / 12) % 12, k / 144);
+                let p = DVec3::new(x as f64, y as f64, z as f64) * 0.0195;
+                let v = DVec3::new(rnd(), rnd(), rnd()) * 0.02;
+                b.push_sphere(p, v, 0.01, 2000.0, 0, 0, Constraint::Free);
+            }
+            let law = ContactLaw {
+                normal: NormalSpringDashpot {
+                    kn_n_m: 5.0,
+                    gamma_n_per_s: 10.0,
+                },
+                tangential: LinearHistory {
+                    kt_n_m: 10.0 / 7.0,
+                    gamma_t_per_s: 5.0,
+                    mu: 0.6,
+                },
+                cohesion: NoCohesion,
+            };
+            let pbc = PeriodicBox {
+                lo: DVec3::splat(-0.00975),
+                hi: DVec3::splat(12.0 * 0.0195 - 0.00975),
+                periodic: [true; 3],
+            };
+            let mut sim = Simulation::new(
+                b,
+                law,
+                vec![],
+                BodyTerms::default(),
+                Some(pbc),
+                Some(2e-3),
+                0.003,
+            )
+            .unwrap();
+            sim.run(300).unwrap();
+            assert!(
+                !sim.ws.nlist.cross.is_empty(),
+                "test must exercise cross-block pairs"
+            );
+            let c = sim.contact_counts();
+            assert!(c.compression > 1000, "test must have many contacts");
+            sim.bodies
+                .pos
+                .iter()
+                .chain(&sim.bodies.omega)
+                .flat_map(|v| v.to_array().map(f64::to_bits))
+                .collect::<Vec<u64>>()
+        };
+        let r: Vec<Vec<u64>> = [1usize, 2, 3]
+            .iter()
+            .map(|&t| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .unwrap()
+                    .install(run)
+            })
+            .collect();
+        assert_eq!(r[0], r[1]);
+        assert_eq!(r[0], r[2]);
     }
 }
