@@ -481,15 +481,16 @@ pub fn run_bench(
         },
     };
     let need_pile = cases.iter().any(|&c| c != BenchCase::Settling);
+    let settling = cases.contains(&BenchCase::Settling);
     let direct = cases.contains(&BenchCase::GravityDirect);
-    let engine_stages = cases.len() * opts.threads.len()
-        + usize::from(need_pile && !cases.contains(&BenchCase::Settling))
-        + usize::from(direct) * opts.threads.len();
+    let nt = opts.threads.len();
+    let engine_stages =
+        cases.len() * nt + usize::from(need_pile && !settling) + usize::from(direct) * nt;
     let peer_stages = if peer.is_some() {
-        (usize::from(need_pile || cases.contains(&BenchCase::Settling))
+        (usize::from(settling)
             + usize::from(cases.contains(&BenchCase::Settled))
             + 2 * usize::from(direct))
-            * opts.threads.len()
+            * nt
     } else {
         0
     };
@@ -503,14 +504,68 @@ pub fn run_bench(
         });
         *done += 1;
     };
+    // The peer runs right after the engine at each (case, threads), so both see the same load
+    // on a shared machine.
+    let work = match &peer {
+        Some(p) => {
+            let w = tempfile_dir()?;
+            p.stage(w.path())?;
+            Some(w)
+        }
+        None => None,
+    };
+    let wpath = work.as_ref().map(|w| w.path().to_path_buf());
+    let peer_run = |t: usize, args: &[&str], steps: u64| -> Result<Option<PeerResult>> {
+        match (&peer, &wpath) {
+            (Some(p), Some(w)) => p.run(w, t, args, steps, n).map(Some),
+            _ => Ok(None),
+        }
+    };
+    const SETTLING: [&str; 5] = ["-in", "in.bridge.lmp", "-var", "model", "A"];
+    const SETTLED: [&str; 8] = [
+        "-in",
+        "in.bridge.lmp",
+        "-var",
+        "model",
+        "A",
+        "-var",
+        "init",
+        "settled_engine.data",
+    ];
+    const GRAV_FULL: [&str; 8] = [
+        "-in",
+        "in.gravity.lmp",
+        "-var",
+        "mode",
+        "full",
+        "-var",
+        "data",
+        "settled_engine_hybrid.data",
+    ];
+    const GRAV_ONLY: [&str; 8] = [
+        "-in",
+        "in.gravity.lmp",
+        "-var",
+        "mode",
+        "gravonly",
+        "-var",
+        "data",
+        "settled_engine_hybrid.data",
+    ];
+    let who = |t: usize| {
+        if peer.is_some() {
+            format!("{t} threads / ranks")
+        } else {
+            format!("{t} threads")
+        }
+    };
 
-    // --- engine ---
     let mut rows: Vec<BenchRow> = Vec::new();
     let mut pile: Option<LammpsData> = None;
-    if cases.contains(&BenchCase::Settling) {
+    if settling {
         for &t in &opts.threads {
-            tell(format!("engine settling, {t} threads"), &mut done);
-            let (row, bodies) = pool(t)?.install(|| -> Result<(BenchRow, Bodies)> {
+            tell(format!("settling, {}", who(t)), &mut done);
+            let (mut row, bodies) = pool(t)?.install(|| -> Result<(BenchRow, Bodies)> {
                 let mut sim = bench_simulation(&lattice, None)?;
                 let t0 = Instant::now();
                 sim.run(opts.steps)?;
@@ -527,18 +582,30 @@ pub fn run_bench(
                 };
                 Ok((row, sim.bodies))
             })?;
+            if peer.is_some() {
+                tell(format!("lammps settling, {t} ranks"), &mut done);
+                row.lammps = peer_run(t, &SETTLING, opts.steps)?;
+            }
             rows.push(row);
             // Deterministic for any thread count: every run leaves the same pile.
             pile.get_or_insert_with(|| to_lammps_data(&bodies, &lattice));
         }
     } else if need_pile {
-        tell("engine: settling the pile (untimed)".into(), &mut done);
+        tell("settling the pile (untimed)".into(), &mut done);
         let bodies = pool(opts.threads[0])?.install(|| -> Result<Bodies> {
             let mut sim = bench_simulation(&lattice, None)?;
             sim.run(opts.steps)?;
             Ok(sim.bodies)
         })?;
         pile = Some(to_lammps_data(&bodies, &lattice));
+    }
+    if let (Some(w), Some(pile)) = (&wpath, &pile) {
+        // The engine's pile, so both settled runs start from the same state.
+        write_pile(&w.join("settled_engine.data"), pile)?;
+        write_hybrid(
+            &w.join("settled_engine.data"),
+            &w.join("settled_engine_hybrid.data"),
+        )?;
     }
     for &case in cases.iter().filter(|&&c| c != BenchCase::Settling) {
         let pile = pile.as_ref().expect("pile settled above");
@@ -548,8 +615,8 @@ pub fn run_bench(
             opts.steps
         };
         for &t in &opts.threads {
-            tell(format!("engine {}, {t} threads", case.name()), &mut done);
-            let row = pool(t)?.install(|| -> Result<BenchRow> {
+            tell(format!("{}, {}", case.name(), who(t)), &mut done);
+            let mut row = pool(t)?.install(|| -> Result<BenchRow> {
                 let mut sim = bench_simulation(pile, case.gravity())?;
                 let t0 = Instant::now();
                 sim.run(steps)?;
@@ -572,6 +639,22 @@ pub fn run_bench(
                     lammps: None,
                 })
             })?;
+            if peer.is_some() {
+                match case {
+                    BenchCase::Settled => {
+                        tell(format!("lammps settled, {t} ranks"), &mut done);
+                        row.lammps = peer_run(t, &SETTLED, steps)?;
+                    }
+                    BenchCase::GravityDirect => {
+                        tell(
+                            format!("lammps contacts + N^2 gravity, {t} ranks"),
+                            &mut done,
+                        );
+                        row.lammps = peer_run(t, &GRAV_FULL, steps)?;
+                    }
+                    _ => {}
+                }
+            }
             rows.push(row);
         }
     }
@@ -581,7 +664,7 @@ pub fn run_bench(
         let bodies = bodies_from_lammps(pile);
         let g = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, GravityMode::Direct);
         for &t in &opts.threads {
-            tell(format!("engine gravity alone, {t} threads"), &mut done);
+            tell(format!("gravity alone, {}", who(t)), &mut done);
             let secs = pool(t)?.install(|| {
                 let mut acc = vec![DVec3::ZERO; n];
                 g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
@@ -591,112 +674,26 @@ pub fn run_bench(
                 }
                 t0.elapsed().as_secs_f64()
             });
+            let mut lammps = None;
+            if peer.is_some() {
+                tell(format!("lammps N^2 gravity alone, {t} ranks"), &mut done);
+                lammps = peer_run(t, &GRAV_ONLY, opts.gravity_steps)?.map(|mut r| {
+                    r.rate = pairs(n) * r.steps as f64 / r.loop_s;
+                    r
+                });
+            }
             gravity_alone.push(GravityAloneRow {
                 threads: t,
                 evaluations: opts.gravity_steps,
                 engine_pairs_per_s: pairs(n) * opts.gravity_steps as f64 / secs,
-                lammps: None,
+                lammps,
             });
         }
     }
-
-    // --- LAMMPS peer, back to back on the same start states ---
     let lammps_note = match &peer {
-        None => match opts.lammps {
-            PeerMode::Never => "not run (disabled)".to_string(),
-            _ => "not run (`lmp` not on PATH)".to_string(),
-        },
-        Some(p) => {
-            let work = tempfile_dir()?;
-            p.stage(work.path())?;
-            let wpath = work.path();
-            if let Some(pile) = &pile {
-                // The engine's pile, so both settled runs start from the same state.
-                write_pile(&wpath.join("settled_engine.data"), pile)?;
-                write_hybrid(
-                    &wpath.join("settled_engine.data"),
-                    &wpath.join("settled_engine_hybrid.data"),
-                )?;
-            }
-            for &t in &opts.threads {
-                if cases.contains(&BenchCase::Settling) {
-                    tell(format!("lammps settling, {t} ranks"), &mut done);
-                    let r = p.run(
-                        wpath,
-                        t,
-                        &["-in", "in.bridge.lmp", "-var", "model", "A"],
-                        opts.steps,
-                        n,
-                    )?;
-                    set_peer(&mut rows, BenchCase::Settling, t, r);
-                }
-                if cases.contains(&BenchCase::Settled) {
-                    tell(format!("lammps settled, {t} ranks"), &mut done);
-                    let r = p.run(
-                        wpath,
-                        t,
-                        &[
-                            "-in",
-                            "in.bridge.lmp",
-                            "-var",
-                            "model",
-                            "A",
-                            "-var",
-                            "init",
-                            "settled_engine.data",
-                        ],
-                        opts.steps,
-                        n,
-                    )?;
-                    set_peer(&mut rows, BenchCase::Settled, t, r);
-                }
-                if direct {
-                    tell(
-                        format!("lammps contacts + N^2 gravity, {t} ranks"),
-                        &mut done,
-                    );
-                    let r = p.run(
-                        wpath,
-                        t,
-                        &[
-                            "-in",
-                            "in.gravity.lmp",
-                            "-var",
-                            "mode",
-                            "full",
-                            "-var",
-                            "data",
-                            "settled_engine_hybrid.data",
-                        ],
-                        opts.gravity_steps,
-                        n,
-                    )?;
-                    set_peer(&mut rows, BenchCase::GravityDirect, t, r);
-                    tell(format!("lammps N^2 gravity alone, {t} ranks"), &mut done);
-                    let mut r = p.run(
-                        wpath,
-                        t,
-                        &[
-                            "-in",
-                            "in.gravity.lmp",
-                            "-var",
-                            "mode",
-                            "gravonly",
-                            "-var",
-                            "data",
-                            "settled_engine_hybrid.data",
-                        ],
-                        opts.gravity_steps,
-                        n,
-                    )?;
-                    r.rate = pairs(n) * r.steps as f64 / r.loop_s;
-                    if let Some(g) = gravity_alone.iter_mut().find(|g| g.threads == t) {
-                        g.lammps = Some(r);
-                    }
-                }
-            }
-            p.version.clone()
-        }
+        Some(p) => p.version.clone(),
+        None if opts.lammps == PeerMode::Never => "not run (disabled)".to_string(),
+        None => "not run (`lmp` not on PATH)".to_string(),
     };
     Ok(BenchReport {
         n_bodies: n,
@@ -707,15 +704,6 @@ pub fn run_bench(
             .map(|c| c.get())
             .unwrap_or(1),
     })
-}
-
-fn set_peer(rows: &mut [BenchRow], case: BenchCase, threads: usize, r: PeerResult) {
-    if let Some(row) = rows
-        .iter_mut()
-        .find(|x| x.case == case && x.threads == threads)
-    {
-        row.lammps = Some(r);
-    }
 }
 
 fn write_pile(path: &Path, pile: &LammpsData) -> Result<()> {
