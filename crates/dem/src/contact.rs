@@ -114,15 +114,18 @@ impl TangentialModel for LinearHistory {
     ) -> DVec3 {
         // LAMMPS order: increment, measure, project onto the tangent plane.
         *shear += vtr * dt;
-        let shrmag = shear.length();
+        // LAMMPS tests `shrmag != 0` with shrmag = |s|; |s| = sqrt(s·s) is 0 exactly when s·s is.
+        let shrmag_sq = shear.length_squared();
         let rsht = shear.dot(del) * rsqinv;
         *shear -= del * rsht;
         let damp_t = meff * self.gamma_t_per_s;
         let mut fs = -(*shear * self.kt_n_m + vtr * damp_t);
-        let fs_mag = fs.length();
         let fcap = self.mu * fn_abs;
-        if fs_mag > fcap {
-            if shrmag != 0.0 {
+        // Sticking contacts (the common case) need no square root: compare squares.
+        let fs_sq = fs.length_squared();
+        if fs_sq > fcap * fcap {
+            let fs_mag = fs_sq.sqrt();
+            if shrmag_sq != 0.0 {
                 let ratio = fcap / fs_mag;
                 let c = damp_t / self.kt_n_m;
                 *shear = (*shear + vtr * c) * ratio - vtr * c;

@@ -231,6 +231,18 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
                     let j = pj[p] as usize;
                     let del = separation(pbc, pos[i], pos[j]);
                     let (ri, rj) = (rad[i], rad[j]);
+                    // Most list pairs do not interact: reject before loading velocities.
+                    let reach = ri + rj + law.range_m();
+                    if del.length_squared() >= reach * reach {
+                        st.shear = DVec3::ZERO;
+                        fnv[q] = 0.0;
+                        kd[q] = ContactKind::None;
+                        if j - b0 >= fblk.len() {
+                            cr[c] = (DVec3::ZERO, DVec3::ZERO);
+                            c += 1;
+                        }
+                        continue;
+                    }
                     let out = law.evaluate_pair(
                         del,
                         ri,
