@@ -124,9 +124,9 @@ fn bad_config_names_file_line_key_and_touches_nothing() {
         ),
         (
             "smallest_radii_m = [1.0e-6, 10.0e-6]",
-            "smallest_radii_m = [1.0e-6, 30.0]",
+            "smallest_radii_m = [1.0e-6, 20.0]",
             "size_distribution.smallest_radii_m",
-            "≤",
+            "must be <",
         ),
         (
             "hamaker_n_per_m = 0.036",
