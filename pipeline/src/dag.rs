@@ -27,16 +27,16 @@ type RunFn = Arc<dyn Fn(&StageInput) -> Result<Outputs> + Send + Sync>;
 /// One node of the DAG.
 #[derive(Clone)]
 pub struct Stage<C> {
-    pub id: &'static str,
+    pub id: String,
     /// Bump when the stage's semantics change (new formula, new output format): forces a re-run.
     pub version: u32,
-    pub about: &'static str,
+    pub about: String,
     /// Upstream stages whose outputs this stage reads; it does not run if one of them failed.
-    pub deps: Vec<&'static str>,
+    pub deps: Vec<String>,
     /// Upstream stages this stage reads if present, and runs without when they failed (the report).
-    pub optional_deps: Vec<&'static str>,
+    pub optional_deps: Vec<String>,
     /// Data manifest entries this stage reads.
-    pub data: Vec<&'static str>,
+    pub data: Vec<String>,
     /// The canonical parameters this stage reads: its projection of the config.
     pub params: ParamsFn<C>,
     pub run: RunFn,
@@ -44,16 +44,16 @@ pub struct Stage<C> {
 
 impl<C> Stage<C> {
     pub fn new(
-        id: &'static str,
+        id: impl Into<String>,
         version: u32,
-        about: &'static str,
+        about: impl Into<String>,
         params: impl Fn(&C) -> serde_json::Value + Send + Sync + 'static,
         run: impl Fn(&StageInput) -> Result<Outputs> + Send + Sync + 'static,
     ) -> Self {
         Stage {
-            id,
+            id: id.into(),
             version,
-            about,
+            about: about.into(),
             deps: vec![],
             optional_deps: vec![],
             data: vec![],
@@ -61,19 +61,19 @@ impl<C> Stage<C> {
             run: Arc::new(run),
         }
     }
-    pub fn deps(mut self, deps: &[&'static str]) -> Self {
-        self.deps = deps.to_vec();
+    pub fn deps<S: AsRef<str>>(mut self, deps: &[S]) -> Self {
+        self.deps = deps.iter().map(|d| d.as_ref().to_string()).collect();
         self
     }
-    pub fn optional_deps(mut self, deps: &[&'static str]) -> Self {
-        self.optional_deps = deps.to_vec();
+    pub fn optional_deps<S: AsRef<str>>(mut self, deps: &[S]) -> Self {
+        self.optional_deps = deps.iter().map(|d| d.as_ref().to_string()).collect();
         self
     }
-    pub fn data(mut self, data: &[&'static str]) -> Self {
-        self.data = data.to_vec();
+    pub fn data<S: AsRef<str>>(mut self, data: &[S]) -> Self {
+        self.data = data.iter().map(|d| d.as_ref().to_string()).collect();
         self
     }
-    fn all_deps(&self) -> impl Iterator<Item = &&'static str> {
+    fn all_deps(&self) -> impl Iterator<Item = &String> {
         self.deps.iter().chain(self.optional_deps.iter())
     }
 }
@@ -272,13 +272,13 @@ pub struct Dag<C> {
 impl<C: Sync> Dag<C> {
     /// Checks ids are unique, every dependency exists, and there is no cycle.
     pub fn new(stages: Vec<Stage<C>>) -> Result<Self> {
-        let ids: BTreeSet<_> = stages.iter().map(|s| s.id).collect();
+        let ids: BTreeSet<&str> = stages.iter().map(|s| s.id.as_str()).collect();
         if ids.len() != stages.len() {
             bail!("duplicate stage id in the DAG");
         }
         for s in &stages {
             for d in s.all_deps() {
-                if !ids.contains(d) {
+                if !ids.contains(d.as_str()) {
                     bail!("stage `{}` depends on unknown stage `{d}`", s.id);
                 }
             }
@@ -315,7 +315,7 @@ impl<C: Sync> Dag<C> {
         };
         while let Some(id) = stack.pop() {
             let s = self.stage(&id)?;
-            if want.insert(s.id.to_string()) {
+            if want.insert(s.id.clone()) {
                 stack.extend(s.all_deps().map(|d| d.to_string()));
             }
         }
@@ -329,14 +329,15 @@ impl<C: Sync> Dag<C> {
         let mut order = vec![];
         while order.len() < set.len() {
             let next = self.stages.iter().find(|s| {
-                set.contains(s.id)
-                    && !done.contains(s.id)
-                    && s.all_deps().all(|d| !set.contains(d) || done.contains(d))
+                set.contains(s.id.as_str())
+                    && !done.contains(s.id.as_str())
+                    && s.all_deps()
+                        .all(|d| !set.contains(d.as_str()) || done.contains(d.as_str()))
             });
             match next {
                 Some(s) => {
-                    done.insert(s.id);
-                    order.push(s.id.to_string());
+                    done.insert(s.id.as_str());
+                    order.push(s.id.clone());
                 }
                 None => bail!("the stage graph has a cycle among: {:?}", set),
             }
@@ -352,7 +353,7 @@ impl<C: Sync> Dag<C> {
         data: &BTreeMap<String, String>,
     ) -> KeyInputs {
         KeyInputs {
-            stage: stage.id.to_string(),
+            stage: stage.id.clone(),
             version: stage.version,
             params: (stage.params)(config),
             upstream: upstream.clone(),
@@ -403,12 +404,12 @@ impl<C: Sync> Dag<C> {
                 while i < pending.len() {
                     let id = pending[i].clone();
                     let stage = self.stage(&id)?;
-                    let settled = stage.all_deps().all(|d| results.contains_key(*d));
+                    let settled = stage.all_deps().all(|d| results.contains_key(d));
                     if !settled {
                         i += 1;
                         continue;
                     }
-                    if let Some(bad) = stage.deps.iter().find(|d| results[**d].is_err()) {
+                    if let Some(bad) = stage.deps.iter().find(|d| results[*d].is_err()) {
                         let why = format!("upstream `{bad}` failed");
                         say(format!("{:>10}  {:<24} ({why})", "skipped", id));
                         results.insert(id.clone(), Err(why.clone()));
@@ -432,8 +433,8 @@ impl<C: Sync> Dag<C> {
                     for name in &stage.data {
                         match resolver.resolve(name) {
                             Ok((p, h)) => {
-                                data_paths.insert(name.to_string(), p);
-                                data_hashes.insert(name.to_string(), h);
+                                data_paths.insert(name.clone(), p);
+                                data_hashes.insert(name.clone(), h);
                             }
                             Err(e) => {
                                 data_err = Some(format!("{e:#}"));
@@ -454,11 +455,11 @@ impl<C: Sync> Dag<C> {
                     let upstream_hashes: BTreeMap<String, BTreeMap<String, String>> = stage
                         .all_deps()
                         .map(|d| {
-                            let files = match &results[*d] {
+                            let files = match &results[d] {
                                 Ok(e) => e.outputs.clone(),
                                 Err(_) => BTreeMap::from([("<failed>".to_string(), String::new())]),
                             };
-                            (d.to_string(), files)
+                            (d.clone(), files)
                         })
                         .collect();
                     let inputs = self.key_inputs(stage, config, &upstream_hashes, &data_hashes);
@@ -593,16 +594,16 @@ impl<C: Sync> Dag<C> {
             for name in &stage.data {
                 match resolver.resolve(name) {
                     Ok((_, h)) => {
-                        data.insert(name.to_string(), h);
+                        data.insert(name.clone(), h);
                     }
                     Err(e) => reasons.push(format!("data `{name}` unavailable: {e:#}")),
                 }
             }
             let mut upstream = BTreeMap::new();
             for d in stage.all_deps() {
-                match &known[*d] {
+                match &known[d] {
                     Some(files) => {
-                        upstream.insert(d.to_string(), files.clone());
+                        upstream.insert(d.clone(), files.clone());
                     }
                     None => reasons.push(format!(
                         "upstream `{d}` will re-run; this stage re-runs if its outputs change"
