@@ -67,6 +67,32 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+    /// Benchmark the DEM engine on the LAMMPS bridge scene of ../shared/bench, and LAMMPS itself in
+    /// the same invocation when `lmp` is installed; prints particle-steps/s and engine ÷ LAMMPS.
+    Bench {
+        /// Timed steps of the contact-only cases.
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+        /// Timed steps of each gravity case.
+        #[arg(long, default_value_t = 200)]
+        gravity_steps: u64,
+        /// Thread counts (LAMMPS: MPI ranks), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Cases, comma-separated: settling, settled, grav-direct, grav-tree, grav-direct-k10.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "settling,settled,grav-direct,grav-tree,grav-direct-k10"
+        )]
+        cases: Vec<String>,
+        /// Run LAMMPS: auto (when `lmp` is on PATH), never, require.
+        #[arg(long, default_value = "auto")]
+        lammps: String,
+        /// The peer benchmark folder (holds lammps/in.bridge.lmp).
+        #[arg(long, default_value = "../shared/bench")]
+        shared_bench: PathBuf,
+    },
     /// Delete the cache (and with --outputs the output folder).
     Clean {
         #[arg(long)]
@@ -233,6 +259,53 @@ fn real_main() -> Result<ExitCode> {
         Command::Scene {
             command: SceneCommand::Run { file, threads },
         } => run_scene(&file, threads),
+        Command::Bench {
+            steps,
+            gravity_steps,
+            threads,
+            cases,
+            lammps,
+            shared_bench,
+        } => {
+            use rubble_dem::bench::{run_bench, BenchCase, BenchOptions, PeerMode};
+            let lammps = match lammps.as_str() {
+                "auto" => PeerMode::Auto,
+                "never" => PeerMode::Never,
+                "require" => PeerMode::Require,
+                other => anyhow::bail!("--lammps {other}: allowed values are auto, never, require"),
+            };
+            let opts = BenchOptions {
+                steps,
+                gravity_steps,
+                threads,
+                cases: cases
+                    .iter()
+                    .map(|c| BenchCase::parse(c))
+                    .collect::<Result<_, _>>()?,
+                lammps,
+                shared_bench_dir: if shared_bench.is_absolute() {
+                    shared_bench
+                } else {
+                    root.join(shared_bench)
+                },
+            };
+            let bar = indicatif::ProgressBar::new(0);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{msg:>40} [{bar:30}] {pos}/{len} ({elapsed}, ETA {eta})",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            let report = run_bench(&opts, &mut |p| {
+                bar.set_length(p.total as u64);
+                bar.set_position(p.done as u64);
+                bar.set_message(p.stage);
+            })?;
+            bar.finish_and_clear();
+            println!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Clean { outputs, out } => {
             if cache_dir.exists() {
                 std::fs::remove_dir_all(&cache_dir)
