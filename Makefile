@@ -28,6 +28,10 @@ list: $(RUBBLE) ## stages, dependencies, fresh/stale
 test: ## the whole test suite (what CI runs)
 	INSTA_UPDATE=no $(CARGO) test --workspace
 
+bench: $(RUBBLE) ## engine vs LAMMPS (installs Debian's lammps when missing and we are root)
+	@command -v lmp >/dev/null || { [ "$$(id -u)" = 0 ] && apt-get update -qq && apt-get install -y -qq lammps >/dev/null; } || echo "lmp not installed: engine numbers only"
+	@$(RUBBLE) bench
+
 clean: ## delete the cache and the outputs
 	-@test -x $(RUBBLE) && $(RUBBLE) clean --outputs || rm -rf .rubble-cache out
 
