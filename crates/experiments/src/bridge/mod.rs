@@ -1,0 +1,36 @@
+//! The granular-bridge experiments of §4.1–4.3: two 1 m boulders held together by a settled
+//! matrix of cohesive cm grains, pulled apart with a stepped force.
+//!
+//! Flow: [`BridgeSystem`] → [`settle`] → [`SettledState`] (serialisable) → [`pull`] (per C_s)
+//! → [`PullRecord`] → [`analysis`] (onset, slope, yield, maximum tension, bridge radius,
+//! packing fraction, correction factors) → [`summarize`] for one run.
+
+pub mod analysis;
+pub mod params;
+pub mod pull;
+pub mod settle;
+pub mod state;
+pub mod summary;
+pub mod system;
+
+pub use params::ContactParams;
+pub use pull::{pull, ContactForce, NetworkSnapshot, PullProtocol, PullRecord, PullSample};
+pub use settle::{settle, SettleOptions};
+pub use state::{SettleReport, SettledState, ShearEntry};
+pub use summary::{summarize, AnalysisOptions, BridgeSummary};
+pub use system::{
+    paper_l1_count, BridgeGeometry, BridgeSystem, Fidelity, GravitySettings, PAPER_L1_COUNTS,
+};
+
+/// Progress of a long run (for a CLI bar).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// "settle" or "pull".
+    pub stage: &'static str,
+    /// Simulated time of the stage \[s\].
+    pub time_s: f64,
+    /// Fraction of the stage's time guard done.
+    pub fraction: f64,
+    /// settle: E_r; pull: separation change \[m\].
+    pub value: f64,
+}

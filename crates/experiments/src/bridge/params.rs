@@ -1,0 +1,139 @@
+//! Contact parameters the paper does not state, each justified where it is set.
+
+use crate::error::{invalid, Result};
+use rubble_dem::{ContactLaw, LinearHistory, NormalSpringDashpot, VanDerWaals};
+use serde::{Deserialize, Serialize};
+
+/// Contact-law parameters of the bridge experiments (LAMMPS `gran/hooke/history` convention:
+/// damping coefficients multiply the effective mass, so they have units 1/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactParams {
+    /// Normal stiffness k_n \[N/m\].
+    pub kn_n_m: f64,
+    /// Normal damping γ_n \[1/s\] (force m_eff γ_n v_n).
+    pub gamma_n_per_s: f64,
+    /// Tangential stiffness k_t \[N/m\].
+    pub kt_n_m: f64,
+    /// Tangential damping γ_t \[1/s\].
+    pub gamma_t_per_s: f64,
+    /// Coulomb friction coefficient μ.
+    pub mu: f64,
+    /// A_h of Eq. 1 before the C_s scaling \[N/m\].
+    pub hamaker_n_m: f64,
+    /// dt = t_c / steps_per_contact for the lightest pair (t_c of the damped oscillator).
+    pub steps_per_contact: f64,
+    /// Verlet skin as a fraction of the median grain radius.
+    pub skin_over_radius: f64,
+}
+
+impl ContactParams {
+    /// The parameter set used for every paper-profile run.
+    ///
+    /// * `kn_n_m = 5`: the paper gives no stiffness. The cohesive force A_h r_eff is balanced by
+    ///   the spring at an overlap δ = A_h r_eff / k_n; with r_eff ≤ r (grain on boulder) this is
+    ///   δ/r ≤ A_h/k_n = 0.72 % (grain–grain of equal size: 0.36 %), i.e. ≪ r as a soft-sphere
+    ///   model needs, for every grain size (the ratio is size independent). Stiffer springs only
+    ///   shorten dt (∝ k_n^-1/2). Same value as the LAMMPS bench (`contact_model.inc`). At C_s = 10
+    ///   the overlap reaches 7.2 % of r: still a small-overlap regime, and reported as such.
+    /// * `gamma_n_per_s = 10`: restitution 0.56 for a 2 cm pair, lower for larger grains — a
+    ///   strongly dissipative contact, as the paper's settling method (Sánchez & Scheeres 2011)
+    ///   wants: it only affects how fast energy is removed, not the static forces that set the
+    ///   strength. Kept below 2 √(k_n/m_eff) for every grain of 2–5 cm (under-damped, so t_c is
+    ///   defined).
+    /// * `kt_n_m = 2/7 k_n`: Silbert et al. (2001), the tangential model the paper cites; it makes
+    ///   the tangential and normal oscillation periods of a solid sphere equal.
+    /// * `gamma_t_per_s = γ_n / 2`: the LAMMPS `gran/hooke/history` documentation's recommended
+    ///   ratio (Silbert et al. 2001 use tangential damping of this order).
+    /// * `mu = 0.5`: Silbert et al. (2001).
+    /// * `hamaker_n_m = 0.036`: the paper (Perko et al. 2001, lunar regolith).
+    /// * `steps_per_contact = 50`: the contact duration of the lightest pair is resolved by 50
+    ///   steps (dt ≈ 2.3 ms for 2 cm grains).
+    /// * `skin_over_radius = 0.2`: the engine's default Verlet skin; affects speed only.
+    pub fn paper_default() -> Self {
+        let kn = 5.0;
+        let gn = 10.0;
+        Self {
+            kn_n_m: kn,
+            gamma_n_per_s: gn,
+            kt_n_m: 2.0 / 7.0 * kn,
+            gamma_t_per_s: 0.5 * gn,
+            mu: 0.5,
+            hamaker_n_m: 0.036,
+            steps_per_contact: 50.0,
+            skin_over_radius: 0.2,
+        }
+    }
+
+    /// The same set with k_n (and k_t = 2/7 k_n) multiplied by `factor`: the referee's
+    /// sensitivity check (halve / double the stiffness).
+    pub fn with_stiffness_factor(mut self, factor: f64) -> Self {
+        self.kn_n_m *= factor;
+        self.kt_n_m *= factor;
+        self
+    }
+
+    /// Check every value's range.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |n: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(n, v, "must be finite and > 0"))
+            }
+        };
+        let nonneg = |n: &str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(n, v, "must be finite and >= 0"))
+            }
+        };
+        pos("kn_n_m", self.kn_n_m)?;
+        nonneg("gamma_n_per_s", self.gamma_n_per_s)?;
+        pos("kt_n_m", self.kt_n_m)?;
+        nonneg("gamma_t_per_s", self.gamma_t_per_s)?;
+        nonneg("mu", self.mu)?;
+        nonneg("hamaker_n_m", self.hamaker_n_m)?;
+        if !(self.steps_per_contact >= 10.0 && self.steps_per_contact.is_finite()) {
+            return Err(invalid(
+                "steps_per_contact",
+                self.steps_per_contact,
+                "must be finite and >= 10 (the engine refuses coarser steps)",
+            ));
+        }
+        pos("skin_over_radius", self.skin_over_radius)?;
+        Ok(())
+    }
+
+    /// The engine's contact law with cohesion A_h × `cs` (`cs = 0`: no cohesion; 0 × F is an
+    /// exact zero, so this is the non-cohesive law bit for bit).
+    pub fn law(&self, cs: f64) -> ContactLaw<LinearHistory, VanDerWaals> {
+        ContactLaw {
+            normal: NormalSpringDashpot {
+                kn_n_m: self.kn_n_m,
+                gamma_n_per_s: self.gamma_n_per_s,
+            },
+            tangential: LinearHistory {
+                kt_n_m: self.kt_n_m,
+                gamma_t_per_s: self.gamma_t_per_s,
+                mu: self.mu,
+            },
+            cohesion: VanDerWaals {
+                hamaker_n_m: self.hamaker_n_m,
+                scale: cs,
+            },
+        }
+    }
+
+    /// Static overlap under the cohesive force alone, relative to the smaller radius:
+    /// δ/r_min = C_s A_h r_eff / (k_n r_min), r_eff = r1 r2/(r1 + r2).
+    pub fn cohesive_overlap_fraction(&self, r1_m: f64, r2_m: f64, cs: f64) -> f64 {
+        let r_eff = r1_m * r2_m / (r1_m + r2_m);
+        cs * self.hamaker_n_m * r_eff / (self.kn_n_m * r1_m.min(r2_m))
+    }
+
+    /// Contact duration t_c = π/ω_d of a pair of effective mass `meff_kg` \[s\].
+    pub fn collision_time_s(&self, meff_kg: f64) -> f64 {
+        self.law(0.0).collision_time_s(meff_kg)
+    }
+}

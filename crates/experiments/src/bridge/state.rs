@@ -1,0 +1,197 @@
+//! The settled state (serialisable, bit-exact) and the engine simulation built from it.
+
+use super::params::ContactParams;
+use super::system::{BridgeSystem, BOULDER_GROUP, BOX_M};
+use crate::error::Result;
+use glam::DVec3;
+use rubble_dem::{
+    time_step_info, Bodies, BodyTerms, Constraint, GravityTerm, LinearHistory, PeriodicBox,
+    Simulation, VanDerWaals,
+};
+use serde::{Deserialize, Serialize};
+
+/// The engine simulation type of every bridge run (cohesion off = `VanDerWaals` with scale 0).
+pub type BridgeSim = Simulation<LinearHistory, VanDerWaals>;
+
+/// Accumulated tangential displacement of one touching pair.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShearEntry {
+    /// First body (i < j).
+    pub i: u32,
+    /// Second body.
+    pub j: u32,
+    /// Shear history vector \[m\].
+    pub shear: DVec3,
+}
+
+/// How settling ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleReport {
+    /// True only if E_r fell below the threshold (never true on the time guard).
+    pub settled: bool,
+    /// "energy ratio below threshold" or "max time reached (NOT settled)".
+    pub reason: String,
+    /// The threshold used.
+    pub threshold: f64,
+    /// Final E_r = KE / KE_peak.
+    pub energy_ratio: f64,
+    /// Final KE / |U_grav| (the alternative, virial-type ratio, for the report).
+    pub virial_ratio: f64,
+    /// Peak kinetic energy during settling \[J\].
+    pub peak_kinetic_energy_j: f64,
+    /// Settling time \[s\].
+    pub time_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// (t \[s\], KE \[J\], E_r) at each check.
+    pub history: Vec<(f64, f64, f64)>,
+}
+
+/// Everything a pull needs, serialisable; f64 values survive JSON bit for bit (serde_json with
+/// `float_roundtrip`, tested).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettledState {
+    /// The system that was settled.
+    pub system: BridgeSystem,
+    /// Contact parameters used.
+    pub params: ContactParams,
+    /// Time step \[s\] (reused by the pull).
+    pub dt_s: f64,
+    /// Positions \[m\] (body order: bottom boulder, top boulder, grains).
+    pub pos: Vec<DVec3>,
+    /// Velocities \[m/s\].
+    pub vel: Vec<DVec3>,
+    /// Spins \[rad/s\].
+    pub omega: Vec<DVec3>,
+    /// Radii \[m\].
+    pub radius: Vec<f64>,
+    /// Masses \[kg\].
+    pub mass: Vec<f64>,
+    /// Shear histories of the touching pairs (pair order), so a pull continues the contacts
+    /// exactly instead of re-growing them.
+    pub shear: Vec<ShearEntry>,
+    /// How settling ended.
+    pub report: SettleReport,
+}
+
+impl SettledState {
+    /// Serialise to JSON.
+    pub fn to_json(&self) -> Result<String> {
+        Ok(serde_json::to_string(self)?)
+    }
+
+    /// Parse from JSON.
+    pub fn from_json(s: &str) -> Result<Self> {
+        Ok(serde_json::from_str(s)?)
+    }
+
+    /// Number of grains.
+    pub fn n_grains(&self) -> usize {
+        self.pos.len() - 2
+    }
+
+    /// Mean radius of the actual grains \[m\].
+    pub fn mean_grain_radius_m(&self) -> f64 {
+        let r = &self.radius[2..];
+        r.iter().sum::<f64>() / r.len() as f64
+    }
+}
+
+/// Bodies from stored arrays (boulders axis-constrained).
+pub(crate) fn bodies_from_arrays(
+    pos: &[DVec3],
+    vel: &[DVec3],
+    omega: &[DVec3],
+    radius: &[f64],
+    mass: &[f64],
+) -> Bodies {
+    let mut b = Bodies::new();
+    for k in 0..pos.len() {
+        let boulder = k < 2;
+        let c = if boulder {
+            Constraint::Axis(DVec3::Z)
+        } else {
+            Constraint::Free
+        };
+        let g = if boulder { BOULDER_GROUP } else { 0 };
+        let i = b.push_with_mass(pos[k], vel[k], radius[k], mass[k], g, 0, c);
+        if !boulder {
+            b.omega[i] = omega[k];
+        }
+    }
+    b
+}
+
+/// Build the engine simulation: exact (or configured) self-gravity among all bodies, contacts
+/// periodic in the paper's box, cohesion A_h × `cs`. `dt_s = None`: t_c/steps_per_contact.
+pub(crate) fn build_sim(
+    bodies: Bodies,
+    system: &BridgeSystem,
+    params: &ContactParams,
+    cs: f64,
+    dt_s: Option<f64>,
+) -> Result<BridgeSim> {
+    params.validate()?;
+    let law = params.law(if system.cohesive { cs } else { 0.0 });
+    let mut gravity = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, system.gravity.mode);
+    gravity.refresh_every = system.gravity.refresh_every;
+    gravity.validate()?;
+    let terms = BodyTerms {
+        gravity: Some(gravity),
+        ..Default::default()
+    };
+    let pbc = PeriodicBox {
+        lo: DVec3::ZERO,
+        hi: DVec3::from_array(BOX_M),
+        periodic: [true; 3],
+    };
+    let dt = dt_s.unwrap_or_else(|| {
+        time_step_info(&bodies, &law, params.steps_per_contact).dt_recommended_s
+    });
+    let mut r: Vec<f64> = bodies.radius[2..].to_vec();
+    r.sort_by(|a, b| a.total_cmp(b));
+    let skin = params.skin_over_radius * r[r.len() / 2];
+    Ok(Simulation::new(
+        bodies,
+        law,
+        vec![],
+        terms,
+        Some(pbc),
+        Some(dt),
+        skin,
+    )?)
+}
+
+/// Shear histories of touching pairs, in pair order.
+pub(crate) fn shear_entries(sim: &BridgeSim) -> Vec<ShearEntry> {
+    let nl = &sim.ws.nlist;
+    (0..nl.len())
+        .filter(|&p| nl.state[p].shear != DVec3::ZERO)
+        .map(|p| ShearEntry {
+            i: nl.pi[p],
+            j: nl.pj[p],
+            shear: nl.state[p].shear,
+        })
+        .collect()
+}
+
+/// Rebuild the simulation of a settled state and restore its shear histories.
+pub(crate) fn sim_from_state(s: &SettledState, cs: f64) -> Result<BridgeSim> {
+    let bodies = bodies_from_arrays(&s.pos, &s.vel, &s.omega, &s.radius, &s.mass);
+    let mut sim = build_sim(bodies, &s.system, &s.params, cs, Some(s.dt_s))?;
+    {
+        let nl = &mut sim.ws.nlist;
+        for e in &s.shear {
+            let (a, b) = (
+                nl.row_start[e.i as usize] as usize,
+                nl.row_start[e.i as usize + 1] as usize,
+            );
+            if let Ok(k) = nl.pj[a..b].binary_search(&e.j) {
+                nl.state[a + k].shear = e.shear;
+            }
+        }
+    }
+    // Recompute the initial forces with the restored histories.
+    sim.refresh();
+    Ok(sim)
+}
