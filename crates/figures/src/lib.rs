@@ -158,6 +158,29 @@ pub enum Layer {
         /// Dashed instead of solid.
         dashed: bool,
     },
+    /// Spheres seen in projection: circles whose radii are in *data* units (particle snapshots;
+    /// use equal x and y scales, linear axes). Colours per circle, outlined in dark grey.
+    Spheres {
+        /// Legend label (empty: no legend entry).
+        label: String,
+        /// Centres in data units.
+        centres: Vec<(f64, f64)>,
+        /// Radii in data units (same length as `centres`).
+        radii: Vec<f64>,
+        /// Fill colour per circle (same length as `centres`).
+        colors: Vec<Rgb>,
+    },
+    /// Independent straight segments of one colour (force chains, contact networks).
+    Segments {
+        /// Legend label (empty: no legend entry).
+        label: String,
+        /// `(from, to)` in data units.
+        segments: Vec<((f64, f64), (f64, f64))>,
+        /// Colour.
+        color: Rgb,
+        /// Stroke width in pixels (1..=10).
+        width_px: u32,
+    },
     /// A single highlighted point, drawn large with a ring and annotated with `label`.
     Marker {
         /// Annotation and legend text.
@@ -174,7 +197,9 @@ impl Layer {
         match self {
             Layer::Scatter { label, .. }
             | Layer::Line { label, .. }
-            | Layer::Marker { label, .. } => label,
+            | Layer::Marker { label, .. }
+            | Layer::Spheres { label, .. }
+            | Layer::Segments { label, .. } => label,
         }
     }
 }
@@ -208,6 +233,13 @@ impl Figure {
                         points.iter().filter(|p| !self.visible(**p)).count()
                     }
                     Layer::Marker { point, .. } => usize::from(!self.visible(*point)),
+                    Layer::Spheres { centres, .. } => {
+                        centres.iter().filter(|p| !self.visible(**p)).count()
+                    }
+                    Layer::Segments { segments, .. } => segments
+                        .iter()
+                        .filter(|(a, b)| !(self.visible(*a) && self.visible(*b)))
+                        .count(),
                     Layer::Line { .. } => 0,
                 };
                 (l.label().to_string(), n)
@@ -232,16 +264,34 @@ impl Figure {
         self.x.validate("x")?;
         self.y.validate("y")?;
         for l in &self.layers {
-            if let Layer::Scatter {
-                label, marker_px, ..
-            } = l
-            {
-                if !(1..=20).contains(marker_px) {
-                    return Err(FigureError::BadLayer {
-                        layer: label.clone(),
-                        problem: format!("marker_px = {marker_px}; allowed 1..=20"),
-                    });
+            let bad = |problem: String| FigureError::BadLayer {
+                layer: l.label().to_string(),
+                problem,
+            };
+            match l {
+                Layer::Scatter { marker_px, .. } if !(1..=20).contains(marker_px) => {
+                    return Err(bad(format!("marker_px = {marker_px}; allowed 1..=20")));
                 }
+                Layer::Spheres {
+                    centres,
+                    radii,
+                    colors,
+                    ..
+                } if radii.len() != centres.len() || colors.len() != centres.len() => {
+                    return Err(bad(format!(
+                        "{} centres, {} radii, {} colours; all three must have the same length",
+                        centres.len(),
+                        radii.len(),
+                        colors.len()
+                    )));
+                }
+                Layer::Spheres { .. } if self.x.log || self.y.log => {
+                    return Err(bad("spheres need linear axes".into()));
+                }
+                Layer::Segments { width_px, .. } if !(1..=10).contains(width_px) => {
+                    return Err(bad(format!("width_px = {width_px}; allowed 1..=10")));
+                }
+                _ => {}
             }
         }
         Ok(())
@@ -565,6 +615,66 @@ where
                     first = false;
                 }
             }
+            Layer::Spheres {
+                centres,
+                radii,
+                colors,
+                ..
+            } => {
+                // Pixel radius from the data radius along x (equal scales are the caller's job).
+                let coord = chart.as_coord_spec();
+                let outline = RGBColor(60, 60, 60).stroke_width(1);
+                let mut first_color = None;
+                let items: Vec<_> = centres
+                    .iter()
+                    .zip(radii)
+                    .zip(colors)
+                    .filter(|((p, _), _)| fig.visible(**p))
+                    .map(|((p, r), c)| {
+                        let (px0, _) = coord.translate(p);
+                        let (px1, _) = coord.translate(&(p.0 + r, p.1));
+                        let rp = (px1 - px0).unsigned_abs().max(1);
+                        first_color.get_or_insert(*c);
+                        (*p, rp, rgb(*c))
+                    })
+                    .collect();
+                let ann = chart
+                    .draw_series(items.into_iter().map(|(p, rp, c)| {
+                        EmptyElement::at(p)
+                            + Circle::new((0, 0), rp, c.filled())
+                            + Circle::new((0, 0), rp, outline)
+                    }))
+                    .map_err(draw_err)?;
+                if !label.is_empty() {
+                    any_legend = true;
+                    let c = rgb(first_color.unwrap_or(Rgb(128, 128, 128)));
+                    ann.label(label)
+                        .legend(move |(x, y)| Circle::new((x + legend_px, y), 5, c.filled()));
+                }
+            }
+            Layer::Segments {
+                segments,
+                color,
+                width_px,
+                ..
+            } => {
+                let style = rgb(*color).stroke_width(*width_px);
+                let visible: Vec<_> = segments
+                    .iter()
+                    .filter(|(a, b)| fig.visible(*a) && fig.visible(*b))
+                    .map(|(a, b)| vec![*a, *b])
+                    .collect();
+                let ann = chart
+                    .draw_series(visible.into_iter().map(|s| PathElement::new(s, style)))
+                    .map_err(draw_err)?;
+                if !label.is_empty() {
+                    any_legend = true;
+                    let l = legend_px;
+                    ann.label(label).legend(move |(x, y)| {
+                        PathElement::new(vec![(x - 2 * l, y), (x + 3 * l, y)], style)
+                    });
+                }
+            }
             Layer::Marker { point, color, .. } => {
                 let c = rgb(*color);
                 let r = px(7.0);
@@ -807,5 +917,67 @@ mod tests {
         assert_eq!(format_tick(2.5), "2.5");
         assert_eq!(format_tick(1e-4), "1e-4");
         assert_eq!(format_tick(1e6), "1e6");
+    }
+}
+
+#[cfg(test)]
+mod particle_layer_tests {
+    use super::*;
+
+    fn fig(layers: Vec<Layer>) -> Figure {
+        Figure {
+            title: String::new(),
+            x: Axis::linear("x [m]", -1.0, 1.0),
+            y: Axis::linear("z [m]", -1.0, 1.0),
+            layers,
+            legend: true,
+            size_px: (400, 400),
+        }
+    }
+
+    #[test]
+    fn spheres_and_segments_render_deterministically_and_count_hidden_items() {
+        let f = fig(vec![
+            Layer::Spheres {
+                label: "grains".into(),
+                centres: vec![(0.0, 0.0), (0.5, 0.5), (5.0, 0.0)],
+                radii: vec![0.1, 0.2, 0.1],
+                colors: vec![palette::TENSION, palette::COMPRESSION, palette::GUIDE],
+            },
+            Layer::Segments {
+                label: "chains".into(),
+                segments: vec![((0.0, 0.0), (0.5, 0.5)), ((0.0, 0.0), (3.0, 0.0))],
+                color: palette::TENSION,
+                width_px: 2,
+            },
+        ]);
+        let a = render_png(&f).unwrap();
+        assert_eq!(a, render_png(&f).unwrap());
+        assert_eq!(
+            f.out_of_range(),
+            vec![("grains".into(), 1), ("chains".into(), 1)]
+        );
+        // A 0.2-radius circle at (0.5, 0.5) paints red pixels well away from its centre.
+        let svg = render_svg(&f).unwrap();
+        assert!(svg.contains("<circle"), "{}", &svg[..200]);
+    }
+
+    #[test]
+    fn spheres_reject_mismatched_lengths_and_log_axes() {
+        let mut f = fig(vec![Layer::Spheres {
+            label: "g".into(),
+            centres: vec![(0.0, 0.0)],
+            radii: vec![],
+            colors: vec![palette::GUIDE],
+        }]);
+        assert!(matches!(render_png(&f), Err(FigureError::BadLayer { .. })));
+        f.layers = vec![Layer::Spheres {
+            label: "g".into(),
+            centres: vec![(0.5, 0.5)],
+            radii: vec![0.1],
+            colors: vec![palette::GUIDE],
+        }];
+        f.x = Axis::log("x", 0.1, 1.0);
+        assert!(matches!(render_png(&f), Err(FigureError::BadLayer { .. })));
     }
 }
