@@ -320,7 +320,8 @@ fn boulder_annulus_volume(zc: f64, big_r: f64, rho1: f64, rho2: f64, z1: f64, z2
 /// `slabs_each_side` neighbours; in each, grain volume inside the slab (exact cap volumes) is
 /// binned by the grain centre's distance from the axis into annuli of width `annulus_m` and
 /// divided by the annulus volume not occupied by boulders. φ_centre: the same over the central
-/// cylinder of the mid-plane slab. Bridge radius: where φ first drops below φ_centre/2 (the
+/// cylinder of the mid-plane slab. Bridge radius: scanning outward from the reference cylinder
+/// (and the boulder's section), where φ first drops below the slab's φ_centre/2 (the
 /// half-density edge, like a Gibbs dividing surface); narrowest cross-section: the slab of
 /// smallest grain-filled area.
 pub fn bridge_profile(
@@ -399,7 +400,9 @@ pub fn bridge_profile(
         let mut outer = f64::NAN;
         let mut prev: Option<(f64, f64)> = None;
         for (a, &p) in phi.iter().enumerate() {
-            if p.is_nan() || mid(a) < inner {
+            // Inner annuli hold too few grains to be meaningful; the edge lies outside the
+            // reference cylinder.
+            if p.is_nan() || mid(a) < inner.max(spec.centre_radius_m) {
                 continue;
             }
             if p < half {

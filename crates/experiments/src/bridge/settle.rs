@@ -8,7 +8,7 @@
 //! lose six orders of magnitude of that kinetic energy. KE/|U_grav| is reported alongside.
 
 use super::params::ContactParams;
-use super::state::{build_sim, shear_entries, SettleReport, SettledState};
+use super::state::{build_sim, shear_entries, BridgeSim, SettleReport, SettledState};
 use super::system::BridgeSystem;
 use super::Progress;
 use crate::error::{invalid, Result};
@@ -23,6 +23,18 @@ pub struct SettleOptions {
     pub max_time_s: f64,
     /// E_r is evaluated every this many seconds of simulated time.
     pub check_every_s: f64,
+    /// Kinetic quenching during settling: after every step, a body moving against its net force
+    /// (v·F < 0) is stopped. It removes the energy of slow oscillations (a 1675 kg boulder on
+    /// the grains' springs rings for thousands of seconds under contact damping alone) without
+    /// slowing the self-gravitational infall (v·F > 0) and without pushing anything: it only
+    /// ever removes kinetic energy, so the result is a state the free dynamics holds still.
+    /// The paper's settling method (Sánchez et al. 2004; Sánchez & Scheeres 2011) is likewise
+    /// a preparation, not part of the measurement.
+    pub quench: bool,
+    /// Once E_r < threshold, the run continues this long without quenching and must still
+    /// satisfy E_r < threshold (against the same peak) to count as settled \[s\]. Default 5 s:
+    /// as long as the pull's hold, the window in which the state must stay quiet.
+    pub verify_s: f64,
 }
 
 impl SettleOptions {
@@ -33,15 +45,20 @@ impl SettleOptions {
             energy_ratio_threshold: 1e-6,
             max_time_s: 20_000.0,
             check_every_s: 1.0,
+            quench: false,
+            verify_s: 5.0,
         }
     }
 
-    /// Quick profile: same criterion, shorter guard.
+    /// Quick profile: same criterion, a 600 s guard, and kinetic quenching so a small system
+    /// can come to rest inside it (the paper profile relies on contact dissipation alone).
     pub fn quick() -> Self {
         Self {
             energy_ratio_threshold: 1e-6,
-            max_time_s: 3_000.0,
+            max_time_s: 600.0,
             check_every_s: 1.0,
+            quench: true,
+            verify_s: 5.0,
         }
     }
 
@@ -63,7 +80,22 @@ impl SettleOptions {
                 "0 < check_every_s <= max_time_s",
             ));
         }
+        if !(self.verify_s >= 0.0 && self.verify_s.is_finite()) {
+            return Err(invalid("verify_s", self.verify_s, "finite and >= 0 s"));
+        }
         Ok(())
+    }
+}
+
+/// Stop every movable body whose velocity points against its net force (axis bodies: along the
+/// axis, which is all they can move along).
+fn quench(sim: &mut BridgeSim) {
+    let b = &mut sim.bodies;
+    for i in 0..b.len() {
+        if b.vel[i].dot(b.force[i]) < 0.0 {
+            b.vel[i] = glam::DVec3::ZERO;
+            b.omega[i] = glam::DVec3::ZERO;
+        }
     }
 }
 
@@ -83,8 +115,16 @@ pub fn settle(
     let gravity = sim.terms.gravity.clone().expect("bridge sims have gravity");
     let mut peak = sim.kinetic_energy();
     let mut history = Vec::new();
+    let verify_steps = (options.verify_s / sim.dt_s).round() as u64;
+    // While verifying: the step at which the free (unquenched) window ends.
+    let mut verifying_until: Option<u64> = None;
     let (settled, reason, er) = loop {
-        sim.run(every)?;
+        for _ in 0..every {
+            sim.run(1)?;
+            if options.quench && verifying_until.is_none() {
+                quench(&mut sim);
+            }
+        }
         let ke = sim.kinetic_energy();
         peak = peak.max(ke);
         let er = if peak > 0.0 { ke / peak } else { 0.0 };
@@ -95,8 +135,21 @@ pub fn settle(
             fraction: sim.steps as f64 / max_steps as f64,
             value: er,
         });
-        if er < options.energy_ratio_threshold {
-            break (true, "energy ratio below threshold".to_string(), er);
+        let below = er < options.energy_ratio_threshold;
+        match verifying_until {
+            None if below && (verify_steps == 0 || !options.quench) => {
+                break (true, "energy ratio below threshold".to_string(), er)
+            }
+            None if below => verifying_until = Some(sim.steps + verify_steps),
+            Some(_) if !below => verifying_until = None,
+            Some(end) if sim.steps >= end => {
+                break (
+                    true,
+                    "energy ratio below threshold (held without quenching)".to_string(),
+                    er,
+                )
+            }
+            _ => {}
         }
         if sim.steps >= max_steps {
             break (false, "max time reached (NOT settled)".to_string(), er);

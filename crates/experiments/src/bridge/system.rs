@@ -193,7 +193,7 @@ impl BridgeSystem {
         if self.gravity.refresh_every == 0 {
             return Err(invalid("gravity.refresh_every", 0, "integer >= 1 (steps)"));
         }
-        let sites = self.lattice_sites(0).len();
+        let sites = self.sites_per_layer();
         if self.grains_per_layer == 0 || self.grains_per_layer > sites {
             return Err(invalid(
                 "grains_per_layer",
@@ -202,6 +202,16 @@ impl BridgeSystem {
             ));
         }
         Ok(())
+    }
+
+    /// Lattice sites available in every layer used (the A and B layers differ slightly).
+    pub fn sites_per_layer(&self) -> usize {
+        let n0 = self.lattice_sites(0).len();
+        if self.layers > 1 {
+            n0.min(self.lattice_sites(1).len())
+        } else {
+            n0
+        }
     }
 
     /// Geometry of the initial state.
@@ -223,36 +233,36 @@ impl BridgeSystem {
             spacing_m: a,
             layer_dz_m: dz,
             gap_m: (self.layers as f64 - 1.0) * dz + a,
-            sites_per_layer: self.lattice_sites(0).len(),
+            sites_per_layer: self.sites_per_layer(),
         }
     }
 
-    /// Horizontal sites (x, y) of HCP layer `layer` (A layers at even, B at odd indices), a
-    /// triangular lattice of spacing a centred on the axis, keeping a/2 from every box face so
-    /// that periodic images are ≥ a apart too. Sorted by distance from the axis (ties by
-    /// generation order): the selection takes the first `grains_per_layer`, i.e. it trims the
-    /// corners of the square cross-section (the paper's counts are 1–4 % below a full plane and
-    /// not a lattice rectangle — 1307 is prime — so a radial trim is the symmetric reading).
+    /// Horizontal sites (x, y) of HCP layer `layer` (A layers at even, B at odd indices): a
+    /// triangular lattice of spacing a centred on the axis, clipped to the box cross-section
+    /// [−L/2, L/2), sorted by distance from the axis (ties by generation order), keeping a site
+    /// only if its periodic images stay ≥ d_max from every site kept before it (the lattice is
+    /// not commensurate with the 1.5 m box, so sites on opposite faces can nearly coincide
+    /// through the periodic boundary). The run takes the first `grains_per_layer`: a radial trim
+    /// of the square's corners. The paper's counts are 1–4 % below a full plane and not a
+    /// lattice rectangle (1307 is prime), so a radial trim is the symmetric reading.
     pub fn lattice_sites(&self, layer: u32) -> Vec<(f64, f64)> {
         let a = 1.1 * self.d_max_m;
         let dy = a * 3f64.sqrt() / 2.0;
-        let (cx, cy) = (0.5 * BOX_M[0], 0.5 * BOX_M[1]);
+        let (lx, ly) = (BOX_M[0], BOX_M[1]);
         let (ox, oy) = if layer % 2 == 1 {
             (0.5 * a, a / (2.0 * 3f64.sqrt()))
         } else {
             (0.0, 0.0)
         };
-        let hx = 0.5 * BOX_M[0] - 0.5 * a;
-        let hy = 0.5 * BOX_M[1] - 0.5 * a;
-        let nx = (BOX_M[0] / a).ceil() as i64 + 2;
-        let ny = (BOX_M[1] / dy).ceil() as i64 + 2;
+        let nx = (lx / a).ceil() as i64 + 2;
+        let ny = (ly / dy).ceil() as i64 + 2;
         let mut sites = Vec::new();
         for j in -ny..=ny {
             let y = oy + j as f64 * dy;
             let sx = if j.rem_euclid(2) == 1 { 0.5 * a } else { 0.0 };
             for i in -nx..=nx {
                 let x = ox + sx + i as f64 * a;
-                if x.abs() <= hx && y.abs() <= hy {
+                if x >= -0.5 * lx && x < 0.5 * lx && y >= -0.5 * ly && y < 0.5 * ly {
                     sites.push((x, y));
                 }
             }
@@ -264,9 +274,31 @@ impl BridgeSystem {
                 .total_cmp(&(b.0 * b.0 + b.1 * b.1))
                 .then(p.cmp(&q))
         });
-        idx.iter()
-            .map(|&k| (cx + sites[k].0, cy + sites[k].1))
-            .collect()
+        // Only sites within d_max of a face can meet another through the boundary.
+        let near = |(x, y): (f64, f64)| {
+            x.abs() > 0.5 * lx - self.d_max_m || y.abs() > 0.5 * ly - self.d_max_m
+        };
+        let mut kept_near: Vec<(f64, f64)> = Vec::new();
+        let mut out = Vec::with_capacity(sites.len());
+        let (cx, cy) = (0.5 * lx, 0.5 * ly);
+        for &k in &idx {
+            let s = sites[k];
+            if near(s) {
+                let clash = kept_near.iter().any(|&(x, y)| {
+                    let mut dx = (s.0 - x).abs();
+                    let mut dy = (s.1 - y).abs();
+                    dx = dx.min(lx - dx);
+                    dy = dy.min(ly - dy);
+                    dx * dx + dy * dy < self.d_max_m * self.d_max_m
+                });
+                if clash {
+                    continue;
+                }
+                kept_near.push(s);
+            }
+            out.push((cx + s.0, cy + s.1));
+        }
+        out
     }
 
     /// Build the engine bodies: boulder 0 below, boulder 1 above (axis-constrained along z, no

@@ -1,0 +1,65 @@
+//! A tiny bridge (a hundred 5 cm grains, quick fidelity) settles, is pulled and breaks; the
+//! cohesive bridge must carry more load than the same packing without cohesion.
+
+use rubble_experiments::bridge::*;
+
+#[test]
+fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
+    let sys = BridgeSystem::paper(1, 0.05, 0.05, true, 5)
+        .unwrap()
+        .with_fidelity(Fidelity::Quick {
+            grains_per_layer: 120,
+        })
+        .unwrap();
+    let p = ContactParams::paper_default();
+    let opts = SettleOptions {
+        max_time_s: 1500.0,
+        ..SettleOptions::quick()
+    };
+    let st = settle(&sys, &p, &opts, &mut |_| {}).unwrap();
+    let r = &st.report;
+    eprintln!(
+        "settle: {} {} t={} E_r={:e}",
+        r.settled, r.reason, r.time_s, r.energy_ratio
+    );
+    // The report is honest either way: settled iff the last E_r is below the threshold.
+    assert_eq!(r.settled, r.energy_ratio < r.threshold);
+    // The boulders rest on the grains: attraction balanced by compressive grain contacts.
+    let proto = PullProtocol::quick();
+    let coh = pull(&st, 1.0, &proto, &mut |_| {}).unwrap();
+    let s0 = coh.samples[0];
+    assert!(
+        s0.bridge_tension_n < 0.0,
+        "settled bridge pushes the boulders apart"
+    );
+    assert!(
+        (-s0.bridge_tension_n - s0.f_grav_n).abs() < 0.3 * s0.f_grav_n,
+        "{s0:?}"
+    );
+    let mut control = st.clone();
+    control.system.cohesive = false;
+    let dry = pull(&control, 1.0, &proto, &mut |_| {}).unwrap();
+    assert_eq!(dry.hamaker_effective_n_m, 0.0);
+    for rec in [&coh, &dry] {
+        assert!(rec.apart, "{}", rec.stop_reason);
+        assert!(rec.snapshots.iter().any(|s| s.label == "break"));
+    }
+    let a = AnalysisOptions::default();
+    let sc = summarize(&st, &coh, &a).unwrap();
+    let sd = summarize(&control, &dry, &a).unwrap();
+    eprintln!(
+        "cohesive: T_max {:e} N onset {:?}; dry: T_max {:e} N onset {:?}",
+        sc.max_tension_n, sc.onset, sd.max_tension_n, sd.onset
+    );
+    // Without cohesion contacts cannot pull: the bridge carries (almost) no tension.
+    assert!(sc.max_tension_n > 1e-4, "{}", sc.max_tension_n);
+    assert!(sd.max_tension_n < 0.25 * sc.max_tension_n);
+    let (oc, od) = (sc.onset.unwrap(), sd.onset.unwrap());
+    assert!(oc.delta_f_n > od.delta_f_n + 1e-4, "{oc:?} vs {od:?}");
+    // Dry boulders move as soon as the pull exceeds gravity.
+    assert!(od.delta_f_n < 1e-4);
+    assert!(sc.profile.centre_packing_fraction > 0.0 && sc.profile.radius_m > 0.05);
+    let f = sc.factors.expect("cohesive run has factors");
+    assert!(f.tension_fraction > 0.0 && f.tension_fraction < 1.0);
+    assert!(f.cone_mean_abs_cos >= 0.5 && f.cone_mean_abs_cos <= 1.0);
+}

@@ -1,0 +1,187 @@
+//! Scene construction, parameters, state round trip and thread-count determinism.
+
+use rubble_experiments::bridge::*;
+use rubble_experiments::ExperimentError;
+
+#[test]
+fn lattice_supplies_every_paper_count_without_periodic_overlaps() {
+    for ((dmin, dmax), n) in PAPER_L1_COUNTS {
+        for layers in [1, 2] {
+            let s = BridgeSystem::paper(layers, dmin, dmax, true, 1).unwrap();
+            let avail = s.sites_per_layer();
+            assert!(avail >= n, "{dmin}-{dmax}: {avail} sites < {n}");
+            // A full plane at spacing a has 2.25 / (a² √3/2) sites; the paper's counts are
+            // within a few % below it.
+            let a = 1.1 * dmax;
+            let full = 2.25 / (a * a * 3f64.sqrt() / 2.0);
+            assert!(
+                (n as f64) < full && (n as f64) > 0.95 * full,
+                "{n} vs plane {full}"
+            );
+        }
+        let s = BridgeSystem::paper(2, dmin, dmax, true, 7).unwrap();
+        let b = s.build_bodies().unwrap();
+        assert_eq!(b.len(), 2 + 2 * n);
+        // No two grains overlap, also through the periodic faces (x, y).
+        let mut worst = f64::INFINITY;
+        for i in 2..b.len() {
+            for j in i + 1..b.len() {
+                let mut d = b.pos[i] - b.pos[j];
+                d.x -= 1.5 * (d.x / 1.5).round();
+                d.y -= 1.5 * (d.y / 1.5).round();
+                worst = worst.min(d.length() - b.radius[i] - b.radius[j]);
+            }
+        }
+        assert!(worst > 0.0, "{dmin}-{dmax}: overlap {worst}");
+        // Grains clear both boulders.
+        for i in 2..b.len() {
+            for k in 0..2 {
+                let gap = (b.pos[i] - b.pos[k]).length() - b.radius[i] - b.radius[k];
+                assert!(gap > 0.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn radii_follow_the_inverse_d_distribution() {
+    let s = BridgeSystem::paper(4, 0.02, 0.03, true, 3).unwrap();
+    let b = s.build_bodies().unwrap();
+    let d: Vec<f64> = b.radius[2..].iter().map(|r| 2.0 * r).collect();
+    assert!(d.iter().all(|&x| (0.02..=0.03).contains(&x)));
+    // pdf ∝ 1/d: ⟨d⟩ = (d_max − d_min)/ln(d_max/d_min) = 2.466 cm; 9360 samples: σ/√n ≈ 3e-5.
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    assert!((mean - 0.01 / 1.5f64.ln()).abs() < 1.5e-4, "{mean}");
+    assert!((2.0 * s.mean_radius_m() - 0.01 / 1.5f64.ln()).abs() < 1e-12);
+    // Median of a 1/d law: √(d_min d_max).
+    let mut sorted = d.clone();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    assert!((sorted[sorted.len() / 2] - (0.02f64 * 0.03).sqrt()).abs() < 2e-4);
+}
+
+#[test]
+fn geometry_places_boulders_on_the_axis_around_the_layers() {
+    let s = BridgeSystem::paper(3, 0.03, 0.03, true, 1).unwrap();
+    let g = s.geometry();
+    let b = s.build_bodies().unwrap();
+    assert_eq!(b.pos[0].x, 0.75);
+    assert_eq!(b.pos[1].y, 0.75);
+    let surf = (b.pos[1].z - b.pos[0].z) - 1.0;
+    assert!((surf - g.gap_m).abs() < 1e-12);
+    assert!((g.gap_m - (2.0 * g.layer_dz_m + 0.033)).abs() < 1e-12);
+    // Boulders 3200 kg/m³, 1 m diameter.
+    assert!((b.mass[0] - 3200.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.125).abs() < 1e-9);
+}
+
+#[test]
+fn bad_systems_name_the_parameter() {
+    let e = BridgeSystem::paper(5, 0.02, 0.03, true, 1).unwrap_err();
+    assert!(e.to_string().contains("layers"), "{e}");
+    let e = BridgeSystem::paper(1, 0.02, 0.07, true, 1).unwrap_err();
+    assert!(e.to_string().contains("d_min_m/d_max_m"), "{e}");
+    let s = BridgeSystem::paper(1, 0.05, 0.05, true, 1).unwrap();
+    let e = s
+        .with_fidelity(Fidelity::Quick {
+            grains_per_layer: 100_000,
+        })
+        .unwrap_err();
+    assert!(
+        matches!(e, ExperimentError::InvalidParameter { ref name, .. } if name == "grains_per_layer")
+    );
+    let mut p = ContactParams::paper_default();
+    p.mu = -1.0;
+    assert!(p.validate().unwrap_err().to_string().contains("mu"));
+}
+
+#[test]
+fn paper_contact_parameters_satisfy_their_stated_limits() {
+    let p = ContactParams::paper_default();
+    assert!((p.kt_n_m - 2.0 / 7.0 * p.kn_n_m).abs() < 1e-15);
+    // Cohesive overlap ≪ r for every paper grain size (grain–grain and grain–boulder).
+    for r in [0.01, 0.015, 0.02, 0.025] {
+        assert!(p.cohesive_overlap_fraction(r, r, 1.0) < 0.004);
+        assert!(p.cohesive_overlap_fraction(r, 0.5, 1.0) < 0.0075);
+    }
+    // Under-damped for every pair of paper grains (t_c defined): γ_n < 2 ω0.
+    let m = 3200.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.025f64.powi(3);
+    assert!(p.gamma_n_per_s < 2.0 * (p.kn_n_m / (0.5 * m)).sqrt());
+    // 2 cm pair: the shorter of the normal (π/√(k/m_eff − γ²/4) = 0.117 s, the LAMMPS bench's
+    // number) and tangential (π/√(k_t/(2/7 m_eff)) = π/√(k/m_eff) = 0.115 s) half periods.
+    let m1 = 3200.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-6;
+    let w0 = (p.kn_n_m / (0.5 * m1)).sqrt();
+    assert!((p.collision_time_s(0.5 * m1) - std::f64::consts::PI / w0).abs() < 1e-12);
+    assert!((std::f64::consts::PI / (w0 * w0 - 25.0).sqrt() - 0.117).abs() < 1e-3);
+}
+
+fn tiny() -> BridgeSystem {
+    BridgeSystem::paper(1, 0.05, 0.05, true, 11)
+        .unwrap()
+        .with_fidelity(Fidelity::Quick {
+            grains_per_layer: 60,
+        })
+        .unwrap()
+}
+
+fn short_settle() -> SettledState {
+    let o = SettleOptions {
+        // Long enough for the lattice (0.1 d gaps) to close into contacts, far too short to settle.
+        max_time_s: 200.0,
+        ..SettleOptions::quick()
+    };
+    settle(&tiny(), &ContactParams::paper_default(), &o, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn settled_state_round_trips_bit_for_bit() {
+    let s = short_settle();
+    assert!(!s.report.settled, "200 s cannot settle; must be reported");
+    assert!(s.report.reason.contains("NOT settled"));
+    assert!(!s.shear.is_empty(), "contacts with shear history expected");
+    let back = SettledState::from_json(&s.to_json().unwrap()).unwrap();
+    let bits = |v: &[glam::DVec3]| -> Vec<u64> {
+        v.iter()
+            .flat_map(|x| x.to_array().map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&s.pos), bits(&back.pos));
+    assert_eq!(bits(&s.vel), bits(&back.vel));
+    assert_eq!(bits(&s.omega), bits(&back.omega));
+    let sb: Vec<glam::DVec3> = s.shear.iter().map(|e| e.shear).collect();
+    let bb: Vec<glam::DVec3> = back.shear.iter().map(|e| e.shear).collect();
+    assert_eq!(bits(&sb), bits(&bb));
+    assert_eq!(s, back);
+    // Awkward values too: subnormals, extremes, many digits.
+    let vals: [f64; 6] = [
+        5e-324,
+        2.2250738585072014e-308,
+        1.7976931348623157e308,
+        0.1 + 0.2,
+        -1.0 / 3.0,
+        6.02214076e23,
+    ];
+    for v in vals {
+        let j = serde_json::to_string(&v).unwrap();
+        let w: f64 = serde_json::from_str(&j).unwrap();
+        assert_eq!(v.to_bits(), w.to_bits(), "{v:e}");
+    }
+}
+
+#[test]
+fn runs_are_identical_for_one_and_two_threads() {
+    let run = |t: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .unwrap()
+            .install(|| {
+                let s = short_settle();
+                let mut pr = PullProtocol::quick();
+                pr.max_time_s = 8.0;
+                let r = pull(&s, 1.0, &pr, &mut |_| {}).unwrap();
+                (s.to_json().unwrap(), serde_json::to_string(&r).unwrap())
+            })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+}
