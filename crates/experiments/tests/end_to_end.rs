@@ -61,5 +61,11 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     assert!(sc.profile.centre_packing_fraction > 0.0 && sc.profile.radius_m > 0.05);
     let f = sc.factors.expect("cohesive run has factors");
     assert!(f.tension_fraction > 0.0 && f.tension_fraction < 1.0);
-    assert!(f.cone_mean_abs_cos >= 0.5 && f.cone_mean_abs_cos <= 1.0);
+    eprintln!(
+        "factors at yield {f:?}; summary {:?} {:?}",
+        sc.linear, sc.profile.radius_m
+    );
+    // Mean |cos| within 60° of the axis lies in [cos 60°, 1] (0 when no contact is in the cone).
+    assert!(f.cone_mean_abs_cos == 0.0 || (0.5..=1.0).contains(&f.cone_mean_abs_cos));
+    assert!((0.0..=1.0).contains(&f.mean_abs_cos));
 }

@@ -20,6 +20,20 @@ pub fn onset_threshold_m(hold: &[f64], k: f64, floor_m: f64) -> f64 {
     (k * rms).max(floor_m)
 }
 
+/// Largest separation change a chain of touching grains across the gap can take elastically
+/// before any of its contacts opens: `layers + 1` contacts in series (boulder, grains, boulder),
+/// each stretched from rest by at most its cohesive overlap C_s A_h r_eff / k_n with
+/// r_eff ≤ r_max (a grain on a boulder). Strain below this is contact elasticity, not the
+/// breaking of contacts the paper's onset refers to; it is the onset floor of cohesive runs.
+pub fn elastic_stretch_limit_m(
+    layers: u32,
+    hamaker_effective_n_m: f64,
+    r_max_m: f64,
+    kn_n_m: f64,
+) -> f64 {
+    (layers as f64 + 1.0) * hamaker_effective_n_m * r_max_m / kn_n_m
+}
+
 /// Where the boulders start to separate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Onset {

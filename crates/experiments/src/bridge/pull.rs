@@ -1,7 +1,7 @@
 //! The pull (§4.1): nothing for 5 s, then equal and opposite axial forces on the boulders equal
 //! to their mutual gravitational attraction, +10 % every 5 s, continuing after breakage.
 
-use super::analysis::onset_threshold_m;
+use super::analysis::{elastic_stretch_limit_m, onset_threshold_m};
 use super::state::{sim_from_state, BridgeSim, SettledState};
 use super::system::{BOTTOM, BOULDER_RADIUS_M, BOX_M, TOP};
 use super::Progress;
@@ -31,8 +31,8 @@ pub struct PullProtocol {
     /// Extra contact-network snapshots at these times \[s\] (e.g. the paper's 110 s and 120 s).
     pub snapshot_times_s: Vec<f64>,
     /// Strain onset for the automatic snapshots: separation change above
-    /// max(`onset_noise_multiple` × RMS during the hold, `onset_floor_m`) (same rule as
-    /// [`super::analysis::strain_onset`]).
+    /// max(`onset_noise_multiple` × RMS during the hold, floor), floor = max(`onset_floor_m`,
+    /// [`super::analysis::elastic_stretch_limit_m`]) (same rule as [`super::summarize`]).
     pub onset_noise_multiple: f64,
     /// See `onset_noise_multiple` \[m\].
     pub onset_floor_m: f64,
@@ -351,6 +351,12 @@ pub fn pull(
     }];
     sim.refresh();
     let d_max = settled.system.d_max_m;
+    let onset_floor = protocol.onset_floor_m.max(elastic_stretch_limit_m(
+        settled.system.layers,
+        sim.law.cohesion.hamaker_n_m * sim.law.cohesion.scale,
+        0.5 * d_max,
+        sim.law.normal.kn_n_m,
+    ));
     let stop_sep = protocol.stop_separation_diameters * d_max;
     // Periodic image of the lower boulder: centre distance Lz − d must stay > 2R + 2 d_max.
     let image_limit = BOX_M[2] - 2.0 * BOULDER_RADIUS_M - 2.0 * d_max - d0;
@@ -383,8 +389,7 @@ pub fn pull(
                 .filter(|x| x.t_s <= protocol.hold_s)
                 .map(|x| x.separation_change_m)
                 .collect();
-            let thr =
-                onset_threshold_m(&hold, protocol.onset_noise_multiple, protocol.onset_floor_m);
+            let thr = onset_threshold_m(&hold, protocol.onset_noise_multiple, onset_floor);
             if s.separation_change_m > thr {
                 onset_seen = true;
                 snaps.push(last_boundary.clone());

@@ -68,15 +68,13 @@ pub fn summarize(
     let y: Vec<f64> = s.iter().map(|x| x.delta_f_n).collect();
     let tension: Vec<f64> = s.iter().map(|x| x.bridge_tension_n).collect();
     let p = &rec.protocol;
-    let onset = strain_onset(
-        &t,
-        &x,
-        &y,
-        p.hold_s,
-        p.onset_noise_multiple,
-        p.onset_floor_m,
-    )
-    .ok();
+    let floor = p.onset_floor_m.max(elastic_stretch_limit_m(
+        settled.system.layers,
+        rec.hamaker_effective_n_m,
+        0.5 * settled.system.d_max_m,
+        settled.params.kn_n_m,
+    ));
+    let onset = strain_onset(&t, &x, &y, p.hold_s, p.onset_noise_multiple, floor).ok();
     let ends = load_step_ends(&t, p.hold_s, p.interval_s);
     let (mut linear, mut yield_df, mut yield_t, mut factors) = (None, None, None, None);
     if let Some(o) = &onset {
