@@ -73,6 +73,8 @@ pub struct Workspace {
     pub grav_age: u64,
     fixed: Vec<bool>,
     spin_done: Vec<u32>,
+    hot_x: Vec<HotPos>,
+    hot_v: Vec<HotVel>,
 }
 
 /// Time-step information for a body set and contact law.
@@ -156,6 +158,61 @@ pub fn setup<T: TangentialModel, C: CohesionModel>(
     compute_forces(bodies, world, ws, 0.0, time_s);
 }
 
+/// Per-body kinematics the pair kernel reads for a body j, packed so that the distance test
+/// touches one 32-byte record and an actual contact one more 64-byte line (instead of five
+/// scattered arrays per body). Refreshed from [`Bodies`] once per step (fused with the drift).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+pub(crate) struct HotPos {
+    x: DVec3,
+    r: f64,
+}
+
+/// See [`HotPos`]; `wr` = ω r (the same product the kernel formed per pair before).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct HotVel {
+    v: DVec3,
+    inv_mass: f64,
+    wr: DVec3,
+    _pad: f64,
+}
+
+#[inline(always)]
+fn hot_of(x: DVec3, r: f64, v: DVec3, w: DVec3, inv_mass: f64) -> (HotPos, HotVel) {
+    (
+        HotPos { x, r },
+        HotVel {
+            v,
+            inv_mass,
+            wr: w * r,
+            _pad: 0.0,
+        },
+    )
+}
+
+/// Copy the kernel's packed records from `bodies` (used where no drift pass precedes the forces).
+fn refresh_hot(bodies: &Bodies, ws: &mut Workspace) {
+    let n = bodies.len();
+    ws.hot_x.resize(n, HotPos::default());
+    ws.hot_v.resize(n, HotVel::default());
+    let (pos, vel, omega, rad, im) = (
+        &bodies.pos,
+        &bodies.vel,
+        &bodies.omega,
+        &bodies.radius,
+        &bodies.inv_mass,
+    );
+    ws.hot_x
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(ws.hot_v.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (hx, hv))| {
+            (*hx, *hv) = hot_of(pos[i], rad[i], vel[i], omega[i], im[i]);
+        });
+}
+
 /// Compute all forces and torques into `bodies.force/torque` for the current positions.
 /// `dt` is the shear-history increment (0 at setup, as LAMMPS `shearupdate = 0` during setup).
 pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
@@ -164,6 +221,67 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
     ws: &mut Workspace,
     dt: f64,
     time_s: f64,
+) {
+    refresh_hot(bodies, ws);
+    block_forces(bodies, world, ws, dt);
+    apply_loads(bodies, world.terms, time_s);
+    let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
+    bodies
+        .force
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(bodies.torque.par_iter_mut())
+        .enumerate()
+        .for_each(|(b, (f, t))| {
+            add_cross(b, f, t, cross_out, cross_start, cross);
+        });
+}
+
+/// Add the cross-block pair shares body `b` receives, in pair order.
+#[inline(always)]
+fn add_cross(
+    b: usize,
+    f: &mut DVec3,
+    t: &mut DVec3,
+    cross_out: &[(DVec3, DVec3)],
+    cross_start: &[u32],
+    cross: &[u32],
+) {
+    let (s, e) = (cross_start[b] as usize, cross_start[b + 1] as usize);
+    if s == e {
+        return;
+    }
+    let (mut fb, mut tb) = (*f, *t);
+    for &s in &cross[s..e] {
+        let (cf, ct) = cross_out[s as usize];
+        fb -= cf;
+        tb -= ct;
+    }
+    *f = fb;
+    *t = tb;
+}
+
+/// Scheduled loads (few bodies; serial).
+fn apply_loads(bodies: &mut Bodies, terms: &BodyTerms, time_s: f64) {
+    for load in &terms.loads {
+        let mag = load.schedule.value(time_s - load.t0_s);
+        if mag != 0.0 {
+            for (k, &b) in load.bodies.iter().enumerate() {
+                bodies.force[b] += load.directions[k] * mag;
+            }
+        }
+    }
+}
+
+/// One parallel pass per fixed body block (see `BODY_BLOCK`): the block's pairs in pair order
+/// (a pair whose second body lies in a later block leaves its share in the cross buffer), then
+/// each body's walls and body-force terms. Reads positions and velocities from the packed
+/// records (`ws.hot_*`), which must be current.
+fn block_forces<T: TangentialModel, C: CohesionModel>(
+    bodies: &mut Bodies,
+    world: World<'_, T, C>,
+    ws: &mut Workspace,
+    dt: f64,
 ) {
     let law = world.law;
     let pbc = world.pbc;
@@ -175,8 +293,6 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
         }
         ws.grav_age += 1;
     }
-    // 1. Pair forces, accumulated per body block in pair order (see `BODY_BLOCK`); a pair whose
-    //    second body lies in a later block leaves its share in the cross buffer instead.
     let n = bodies.len();
     let np = ws.nlist.len();
     ws.pair_fn.resize(np, 0.0);
@@ -184,94 +300,11 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
     let nl = &mut ws.nlist;
     ws.cross_out
         .resize(nl.cross.len(), (DVec3::ZERO, DVec3::ZERO));
-    {
-        let pos = &bodies.pos;
-        let vel = &bodies.vel;
-        let omega = &bodies.omega;
-        let rad = &bodies.radius;
-        let im = &bodies.inv_mass;
-        let (pi, pj) = (&nl.pi[..], &nl.pj[..]);
-        // Split the pair-indexed buffers into per-block pieces (serial, one split per block).
-        let nblocks = n.div_ceil(BODY_BLOCK);
-        let mut tasks = Vec::with_capacity(nblocks);
-        let mut st_rest = &mut nl.state[..];
-        let mut fn_rest = &mut ws.pair_fn[..];
-        let mut kind_rest = &mut ws.pair_kind[..];
-        let mut cross_rest = &mut ws.cross_out[..];
-        for ((k, f), t) in bodies
-            .force
-            .chunks_mut(BODY_BLOCK)
-            .enumerate()
-            .zip(bodies.torque.chunks_mut(BODY_BLOCK))
-        {
-            let npk = (nl.block_pair_start[k + 1] - nl.block_pair_start[k]) as usize;
-            let nck = (nl.cross_block_start[k + 1] - nl.cross_block_start[k]) as usize;
-            let (st, r1) = std::mem::take(&mut st_rest).split_at_mut(npk);
-            let (fnv, r2) = std::mem::take(&mut fn_rest).split_at_mut(npk);
-            let (kd, r3) = std::mem::take(&mut kind_rest).split_at_mut(npk);
-            let (cr, r4) = std::mem::take(&mut cross_rest).split_at_mut(nck);
-            st_rest = r1;
-            fn_rest = r2;
-            kind_rest = r3;
-            cross_rest = r4;
-            tasks.push((k, f, t, st, fnv, kd, cr));
-        }
-        let bps = &nl.block_pair_start;
-        tasks
-            .into_par_iter()
-            .for_each(|(k, fblk, tblk, st, fnv, kd, cr)| {
-                let b0 = k * BODY_BLOCK;
-                let p0 = bps[k] as usize;
-                fblk.fill(DVec3::ZERO);
-                tblk.fill(DVec3::ZERO);
-                let mut c = 0;
-                for (q, st) in st.iter_mut().enumerate() {
-                    let p = p0 + q;
-                    let i = pi[p] as usize;
-                    let j = pj[p] as usize;
-                    let del = separation(pbc, pos[i], pos[j]);
-                    let (ri, rj) = (rad[i], rad[j]);
-                    // Most list pairs do not interact: reject before loading velocities.
-                    let reach = ri + rj + law.range_m();
-                    if del.length_squared() >= reach * reach {
-                        st.shear = DVec3::ZERO;
-                        fnv[q] = 0.0;
-                        kd[q] = ContactKind::None;
-                        if j - b0 >= fblk.len() {
-                            cr[c] = (DVec3::ZERO, DVec3::ZERO);
-                            c += 1;
-                        }
-                        continue;
-                    }
-                    let out = law.evaluate_pair(
-                        del,
-                        ri,
-                        rj,
-                        vel[i] - vel[j],
-                        omega[i] * ri + omega[j] * rj,
-                        im[i],
-                        im[j],
-                        st,
-                        dt,
-                    );
-                    fnv[q] = out.fn_net;
-                    kd[q] = out.kind;
-                    let li = i - b0;
-                    fblk[li] += out.f;
-                    tblk[li] -= out.tor * ri;
-                    let lj = j - b0;
-                    if lj < fblk.len() {
-                        fblk[lj] -= out.f;
-                        tblk[lj] -= out.tor * rj;
-                    } else {
-                        cr[c] = (out.f, out.tor * rj);
-                        c += 1;
-                    }
-                }
-            });
-    }
-    // 2. Per body: cross-block pair shares (pair order), walls, body-force terms.
     let nw = world.walls.len();
+    let wchunk = nw.max(1);
+    let hx = &ws.hot_x[..n];
+    let hv = &ws.hot_v[..n];
+    let (pi, pj) = (&nl.pi[..], &nl.pj[..]);
     let law_nc = ContactLaw {
         normal: law.normal,
         tangential: law.tangential,
@@ -279,154 +312,269 @@ pub fn compute_forces<T: TangentialModel, C: CohesionModel>(
     };
     let terms = world.terms;
     let walls = world.walls;
-    let cross_out = &ws.cross_out;
-    let cross_start = &ws.nlist.cross_start;
-    let cross = &ws.nlist.cross;
     let grav = &ws.grav_acc;
     let has_grav = terms.gravity.is_some();
-    let pos = &bodies.pos;
-    let vel = &bodies.vel;
-    let omega = &bodies.omega;
-    let rad = &bodies.radius;
     let mass = &bodies.mass;
-    let chunk = nw.max(1);
-    bodies
+    // Split the pair-indexed buffers into per-block pieces (serial, one split per block).
+    let nblocks = n.div_ceil(BODY_BLOCK);
+    let mut tasks = Vec::with_capacity(nblocks);
+    let mut st_rest = &mut nl.state[..];
+    let mut fn_rest = &mut ws.pair_fn[..];
+    let mut kind_rest = &mut ws.pair_kind[..];
+    let mut cross_rest = &mut ws.cross_out[..];
+    for ((((k, f), t), wst), wk) in bodies
         .force
-        .par_iter_mut()
-        .with_min_len(512)
-        .zip(bodies.torque.par_iter_mut())
-        .zip(ws.wall_state.par_chunks_mut(chunk))
-        .zip(ws.wall_kind.par_chunks_mut(chunk))
+        .chunks_mut(BODY_BLOCK)
         .enumerate()
-        .for_each(|(b, (((f, t), wst), wk))| {
-            let mut fb = *f;
-            let mut tb = *t;
-            let rb = rad[b];
-            for &s in &cross[cross_start[b] as usize..cross_start[b + 1] as usize] {
-                let (cf, ct) = cross_out[s as usize];
-                fb -= cf;
-                tb -= ct;
-            }
-            for (w, wall) in walls.iter().enumerate() {
-                let extra = if wall.cohesive { law.range_m() } else { 0.0 };
-                let out = match wall.shape.contact(pos[b], rb, extra) {
-                    Some(g) => {
-                        if wall.cohesive {
-                            law.evaluate(
-                                g.del,
-                                rb,
-                                vel[b],
-                                omega[b] * rb,
-                                mass[b],
-                                g.r_eff_m,
-                                &mut wst[w],
-                                dt,
-                            )
-                        } else {
-                            law_nc.evaluate(
-                                g.del,
-                                rb,
-                                vel[b],
-                                omega[b] * rb,
-                                mass[b],
-                                g.r_eff_m,
-                                &mut wst[w],
-                                dt,
-                            )
-                        }
-                    }
-                    None => {
-                        wst[w] = ContactState::default();
-                        ContactOut::default()
-                    }
-                };
-                wk[w] = out.kind;
-                fb += out.f;
-                tb -= out.tor * rb;
-            }
-            if let Some(g) = terms.uniform_g {
-                fb += g * mass[b];
-            }
-            for h in &terms.harmonic {
-                fb += h.force(pos[b]);
-            }
-            if has_grav {
-                fb += grav[b] * mass[b];
-            }
-            *f = fb;
-            *t = tb;
-        });
-    // 3. Scheduled loads (few bodies; serial).
-    for load in &terms.loads {
-        let mag = load.schedule.value(time_s - load.t0_s);
-        if mag != 0.0 {
-            for (k, &b) in load.bodies.iter().enumerate() {
-                bodies.force[b] += load.directions[k] * mag;
-            }
-        }
+        .zip(bodies.torque.chunks_mut(BODY_BLOCK))
+        .zip(ws.wall_state.chunks_mut(BODY_BLOCK * wchunk))
+        .zip(ws.wall_kind.chunks_mut(BODY_BLOCK * wchunk))
+    {
+        let npk = (nl.block_pair_start[k + 1] - nl.block_pair_start[k]) as usize;
+        let nck = (nl.cross_block_start[k + 1] - nl.cross_block_start[k]) as usize;
+        let (st, r1) = std::mem::take(&mut st_rest).split_at_mut(npk);
+        let (fnv, r2) = std::mem::take(&mut fn_rest).split_at_mut(npk);
+        let (kd, r3) = std::mem::take(&mut kind_rest).split_at_mut(npk);
+        let (cr, r4) = std::mem::take(&mut cross_rest).split_at_mut(nck);
+        st_rest = r1;
+        fn_rest = r2;
+        kind_rest = r3;
+        cross_rest = r4;
+        tasks.push((k, f, t, st, fnv, kd, cr, wst, wk));
     }
+    let bps = &nl.block_pair_start;
+    tasks
+        .into_par_iter()
+        .for_each(|(k, fblk, tblk, st, fnv, kd, cr, wst, wk)| {
+            let b0 = k * BODY_BLOCK;
+            let p0 = bps[k] as usize;
+            let nb = fblk.len();
+            fblk.fill(DVec3::ZERO);
+            tblk.fill(DVec3::ZERO);
+            let mut c = 0;
+            let pik = &pi[p0..p0 + st.len()];
+            let pjk = &pj[p0..p0 + st.len()];
+            for (q, st) in st.iter_mut().enumerate() {
+                let i = pik[q] as usize;
+                let j = pjk[q] as usize;
+                let (xi, xj) = (hx[i], hx[j]);
+                let del = separation(pbc, xi.x, xj.x);
+                let (ri, rj) = (xi.r, xj.r);
+                let lj = j - b0;
+                // Most list pairs do not interact: reject before loading velocities.
+                let reach = ri + rj + law.range_m();
+                if del.length_squared() >= reach * reach {
+                    st.shear = DVec3::ZERO;
+                    fnv[q] = 0.0;
+                    kd[q] = ContactKind::None;
+                    if lj >= nb {
+                        cr[c] = (DVec3::ZERO, DVec3::ZERO);
+                        c += 1;
+                    }
+                    continue;
+                }
+                let (vi, vj) = (&hv[i], &hv[j]);
+                let out = law.evaluate_pair(
+                    del,
+                    ri,
+                    rj,
+                    vi.v - vj.v,
+                    vi.wr + vj.wr,
+                    vi.inv_mass,
+                    vj.inv_mass,
+                    st,
+                    dt,
+                );
+                fnv[q] = out.fn_net;
+                kd[q] = out.kind;
+                let li = i - b0;
+                fblk[li] += out.f;
+                tblk[li] -= out.tor * ri;
+                if lj < nb {
+                    fblk[lj] -= out.f;
+                    tblk[lj] -= out.tor * rj;
+                } else {
+                    cr[c] = (out.f, out.tor * rj);
+                    c += 1;
+                }
+            }
+            // Walls and body-force terms of the block's own bodies.
+            for l in 0..nb {
+                let b = b0 + l;
+                let (xb, vb) = (&hx[b], &hv[b]);
+                let rb = xb.r;
+                let mut fb = fblk[l];
+                let mut tb = tblk[l];
+                for (w, wall) in walls.iter().enumerate() {
+                    let slot = l * wchunk + w;
+                    let extra = if wall.cohesive { law.range_m() } else { 0.0 };
+                    let out = match wall.shape.contact(xb.x, rb, extra) {
+                        Some(g) => {
+                            if wall.cohesive {
+                                law.evaluate(
+                                    g.del,
+                                    rb,
+                                    vb.v,
+                                    vb.wr,
+                                    mass[b],
+                                    g.r_eff_m,
+                                    &mut wst[slot],
+                                    dt,
+                                )
+                            } else {
+                                law_nc.evaluate(
+                                    g.del,
+                                    rb,
+                                    vb.v,
+                                    vb.wr,
+                                    mass[b],
+                                    g.r_eff_m,
+                                    &mut wst[slot],
+                                    dt,
+                                )
+                            }
+                        }
+                        None => {
+                            wst[slot] = ContactState::default();
+                            ContactOut::default()
+                        }
+                    };
+                    wk[slot] = out.kind;
+                    fb += out.f;
+                    tb -= out.tor * rb;
+                }
+                if let Some(g) = terms.uniform_g {
+                    fb += g * mass[b];
+                }
+                for h in &terms.harmonic {
+                    fb += h.force(xb.x);
+                }
+                if has_grav {
+                    fb += grav[b] * mass[b];
+                }
+                fblk[l] = fb;
+                tblk[l] = tb;
+            }
+        });
 }
+
+/// Bodies per parallel task of the per-body passes (coarse enough that fork-join overhead is
+/// small against the work; results do not depend on it).
+const BODY_CHUNK: usize = 1024;
 
 /// Velocity-Verlet half kick + drift (LAMMPS `fix nve/sphere` initial_integrate), honouring
-/// constraints: an axis-constrained body only sees the axial force component.
-fn initial_integrate(bodies: &mut Bodies, dt: f64) {
+/// constraints: an axis-constrained body only sees the axial force component. Also refreshes the
+/// kernel's packed records and returns whether some body moved more than skin/2 since the last
+/// neighbour build (exact `any`: deterministic).
+fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
     let dtf = 0.5 * dt;
-    let (force, torque, im, ii, cons) = (
-        &bodies.force,
-        &bodies.torque,
-        &bodies.inv_mass,
-        &bodies.inv_inertia,
-        &bodies.constraint,
+    let n = bodies.len();
+    ws.hot_x.resize(n, HotPos::default());
+    ws.hot_v.resize(n, HotVel::default());
+    let ref_pos = &ws.nlist.ref_pos;
+    let have_ref = ref_pos.len() == n;
+    let lim = 0.25 * ws.nlist.skin_m * ws.nlist.skin_m;
+    let (force, torque, im, ii, cons, rad) = (
+        &bodies.force[..n],
+        &bodies.torque[..n],
+        &bodies.inv_mass[..n],
+        &bodies.inv_inertia[..n],
+        &bodies.constraint[..n],
+        &bodies.radius[..n],
     );
-    bodies
+    let moved = bodies
         .pos
-        .par_iter_mut()
-        .with_min_len(1024)
-        .zip(bodies.vel.par_iter_mut())
-        .zip(bodies.omega.par_iter_mut())
+        .par_chunks_mut(BODY_CHUNK)
+        .zip(bodies.vel.par_chunks_mut(BODY_CHUNK))
+        .zip(bodies.omega.par_chunks_mut(BODY_CHUNK))
+        .zip(ws.hot_x.par_chunks_mut(BODY_CHUNK))
+        .zip(ws.hot_v.par_chunks_mut(BODY_CHUNK))
         .enumerate()
-        .for_each(|(i, ((x, v), w))| {
-            let f = match cons[i] {
-                Constraint::Axis(a) => a * force[i].dot(a),
-                _ => force[i],
-            };
-            *v += f * (dtf * im[i]);
-            *x += *v * dt;
-            *w += torque[i] * (dtf * ii[i]);
-        });
+        .map(|(k, ((((x, v), w), hx), hv))| {
+            let b0 = k * BODY_CHUNK;
+            let m = x.len();
+            let (v, w, hx, hv) = (&mut v[..m], &mut w[..m], &mut hx[..m], &mut hv[..m]);
+            let r = b0..b0 + m;
+            let (force, torque, im, ii, cons, rad) = (
+                &force[r.clone()],
+                &torque[r.clone()],
+                &im[r.clone()],
+                &ii[r.clone()],
+                &cons[r.clone()],
+                &rad[r.clone()],
+            );
+            let refp: &[DVec3] = if have_ref { &ref_pos[r] } else { &[] };
+            let mut moved = false;
+            for i in 0..m {
+                let f = match cons[i] {
+                    Constraint::Axis(a) => a * force[i].dot(a),
+                    _ => force[i],
+                };
+                v[i] += f * (dtf * im[i]);
+                x[i] += v[i] * dt;
+                w[i] += torque[i] * (dtf * ii[i]);
+                (hx[i], hv[i]) = hot_of(x[i], rad[i], v[i], w[i], im[i]);
+            }
+            if have_ref {
+                for i in 0..m {
+                    moved |= (x[i] - refp[i]).length_squared() > lim;
+                }
+            }
+            moved
+        })
+        .reduce(|| false, |a, b| a || b);
+    !have_ref || moved
 }
 
-/// Second half kick (LAMMPS `fix nve/sphere` final_integrate); returns true if every updated
-/// quantity is finite.
-fn final_integrate(bodies: &mut Bodies, dt: f64) -> bool {
+/// Cross-block shares, then the second half kick (LAMMPS `fix nve/sphere` final_integrate);
+/// returns true if every updated quantity is finite.
+fn final_integrate(bodies: &mut Bodies, ws: &Workspace, dt: f64) -> bool {
     let dtf = 0.5 * dt;
-    let (force, torque, im, ii, cons, pos) = (
-        &bodies.force,
-        &bodies.torque,
-        &bodies.inv_mass,
-        &bodies.inv_inertia,
-        &bodies.constraint,
-        &bodies.pos,
+    let n = bodies.len();
+    let (im, ii, cons, pos) = (
+        &bodies.inv_mass[..n],
+        &bodies.inv_inertia[..n],
+        &bodies.constraint[..n],
+        &bodies.pos[..n],
     );
+    let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
     bodies
         .vel
-        .par_iter_mut()
-        .with_min_len(1024)
-        .zip(bodies.omega.par_iter_mut())
+        .par_chunks_mut(BODY_CHUNK)
+        .zip(bodies.omega.par_chunks_mut(BODY_CHUNK))
+        .zip(bodies.force.par_chunks_mut(BODY_CHUNK))
+        .zip(bodies.torque.par_chunks_mut(BODY_CHUNK))
         .enumerate()
-        .map(|(i, (v, w))| {
-            let f = match cons[i] {
-                Constraint::Axis(a) => a * force[i].dot(a),
-                _ => force[i],
-            };
-            *v += f * (dtf * im[i]);
-            *w += torque[i] * (dtf * ii[i]);
-            let s = pos[i].element_sum()
-                + v.element_sum()
-                + w.element_sum()
-                + force[i].element_sum()
-                + torque[i].element_sum();
-            s.is_finite()
+        .map(|(k, (((v, w), force), torque))| {
+            let b0 = k * BODY_CHUNK;
+            let m = v.len();
+            let (w, force, torque) = (&mut w[..m], &mut force[..m], &mut torque[..m]);
+            let r = b0..b0 + m;
+            let (im, ii, cons, pos) = (&im[r.clone()], &ii[r.clone()], &cons[r.clone()], &pos[r]);
+            let mut ok = true;
+            for i in 0..m {
+                add_cross(
+                    b0 + i,
+                    &mut force[i],
+                    &mut torque[i],
+                    cross_out,
+                    cross_start,
+                    cross,
+                );
+                let f = match cons[i] {
+                    Constraint::Axis(a) => a * force[i].dot(a),
+                    _ => force[i],
+                };
+                v[i] += f * (dtf * im[i]);
+                w[i] += torque[i] * (dtf * ii[i]);
+                let s = pos[i].element_sum()
+                    + v[i].element_sum()
+                    + w[i].element_sum()
+                    + force[i].element_sum()
+                    + torque[i].element_sum();
+                ok &= s.is_finite();
+            }
+            ok
         })
         .reduce(|| true, |a, b| a && b)
 }
@@ -490,8 +638,7 @@ pub fn step<T: TangentialModel, C: CohesionModel>(
     if !world.terms.spin_ups.is_empty() {
         apply_spin_ups(bodies, world.terms, ws, time_s);
     }
-    initial_integrate(bodies, dt);
-    if ws.nlist.needs_rebuild(&bodies.pos) {
+    if initial_integrate(bodies, ws, dt) {
         ws.nlist.build(
             &bodies.pos,
             &bodies.radius,
@@ -500,8 +647,9 @@ pub fn step<T: TangentialModel, C: CohesionModel>(
             world.pbc,
         );
     }
-    compute_forces(bodies, world, ws, dt, time_s + dt);
-    if !final_integrate(bodies, dt) {
+    block_forces(bodies, world, ws, dt);
+    apply_loads(bodies, world.terms, time_s + dt);
+    if !final_integrate(bodies, ws, dt) {
         return Err(find_non_finite(bodies, step_index));
     }
     Ok(())
