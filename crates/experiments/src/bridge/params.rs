@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 /// Contact-law parameters of the bridge experiments (LAMMPS `gran/hooke/history` convention:
 /// damping coefficients multiply the effective mass, so they have units 1/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ContactParams {
     /// Normal stiffness k_n \[N/m\].
     pub kn_n_m: f64,

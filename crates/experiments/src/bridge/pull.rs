@@ -10,10 +10,11 @@ use glam::DVec3;
 use rubble_dem::neighbor::separation;
 use rubble_dem::{ContactKind, ExternalLoad, Schedule};
 use serde::{Deserialize, Serialize};
-use std::io::Write as _;
+use std::io::Write;
 
 /// Pull protocol and output cadence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PullProtocol {
     /// No pull before this time \[s\] (paper: 5).
     pub hold_s: f64,
@@ -155,6 +156,12 @@ impl NetworkSnapshot {
     /// face), cell scalars `fn_n` and `tension` (1/0). Bodies as points with a `radius` scalar.
     pub fn write_vtk(&self, path: &std::path::Path, radius: &[f64]) -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+        self.write_vtk_to(&mut w, radius)?;
+        w.flush()
+    }
+
+    /// As [`Self::write_vtk`], into any writer (the pipeline stores the bytes itself).
+    pub fn write_vtk_to(&self, mut w: impl Write, radius: &[f64]) -> std::io::Result<()> {
         writeln!(
             w,
             "# vtk DataFile Version 3.0\n{} t={}\nASCII\nDATASET POLYDATA",
@@ -188,7 +195,7 @@ impl NetworkSnapshot {
         for c in &self.contacts {
             writeln!(w, "{}", (c.fn_n < 0.0) as i32)?;
         }
-        w.flush()
+        Ok(())
     }
 }
 

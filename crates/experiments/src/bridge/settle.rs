@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 /// When to stop settling.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SettleOptions {
     /// E_r threshold (paper: 1e-6).
     pub energy_ratio_threshold: f64,

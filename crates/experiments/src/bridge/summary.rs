@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// Analysis choices (defaults stated in [`AnalysisOptions::default`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AnalysisOptions {
     /// Relative tolerance of the proportional part (max residual / Δf range of the window).
     pub linear_rel_tol: f64,

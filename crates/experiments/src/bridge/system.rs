@@ -42,6 +42,7 @@ pub fn paper_l1_count(d_min_m: f64, d_max_m: f64) -> Option<usize> {
 
 /// Self-gravity settings (exact direct sum every step by default, as in the paper).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GravitySettings {
     /// Direct or Barnes–Hut.
     pub mode: GravityMode,
