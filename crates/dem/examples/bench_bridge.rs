@@ -1,7 +1,8 @@
 //! Benchmark on the LAMMPS granular-bridge scene (/work/shared/bench/lammps/in.bridge.lmp,
 //! model A = gran/hooke/history): 5000 spheres from lattice_init.data, two fixed 1 m boulders as
 //! granular walls, the central harmonic pull, periodic box, dt = 2 ms, skin 3 mm.
-//! Usage: cargo run --release -p rubble-dem --example bench_bridge -- [steps] [threads] [data]
+//! Usage: cargo run --release -p rubble-dem --example bench_bridge -- [steps] [threads] [data] [out]
+//! (`out`: write the final state as a LAMMPS data file, e.g. a settled pile to profile).
 
 use glam::DVec3;
 use rubble_dem::io::read_lammps_data;
@@ -104,5 +105,16 @@ fn main() {
             "threads {threads}: {steps} steps in {secs:.3} s = {:.3e} particle-steps/s",
             n * steps as f64 / secs
         );
+        if let Some(out) = args.get(4) {
+            rubble_dem::io::write_lammps_data(
+                std::path::Path::new(out),
+                &sim.bodies,
+                d.lo,
+                d.hi,
+                Some(&pbc),
+                "bench_bridge final state",
+            )
+            .expect("write data file");
+        }
     });
 }

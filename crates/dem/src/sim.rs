@@ -342,10 +342,144 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
         cross_rest = r4;
         tasks.push((k, f, t, st, fnv, kd, cr, wst, wk));
     }
-    let bps = &nl.block_pair_start;
+    let ctx = BlockCtx {
+        law,
+        law_nc,
+        pbc,
+        walls,
+        terms,
+        hx,
+        hv,
+        pi,
+        pj,
+        bps: &nl.block_pair_start,
+        mass,
+        grav,
+        has_grav,
+        wchunk,
+        dt,
+    };
+    let avx2 = has_avx2();
     tasks
         .into_par_iter()
         .for_each(|(k, fblk, tblk, st, fnv, kd, cr, wst, wk)| {
+            let t = BlockTask {
+                k,
+                fblk,
+                tblk,
+                st,
+                fnv,
+                kd,
+                cr,
+                wst,
+                wk,
+            };
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU supports AVX2 (checked at run time by `has_avx2`).
+                unsafe { block_task_avx2(&ctx, t) };
+                return;
+            }
+            let _ = avx2;
+            block_task(&ctx, t);
+        });
+}
+
+/// Whether the running CPU has AVX2. The AVX2 build of a kernel is the same source with the
+/// same IEEE operations (Rust never contracts a*b+c into an FMA), so both paths give identical
+/// bits; AVX2 only buys three-operand encodings and wider registers.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static AVX2: OnceLock<bool> = OnceLock::new();
+        if PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+            return false;
+        }
+        *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Forces the portable kernels (tests compare both builds bit for bit).
+static PORTABLE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Read-only inputs of the per-block force task.
+struct BlockCtx<'a, T: TangentialModel, C: CohesionModel> {
+    law: &'a ContactLaw<T, C>,
+    law_nc: ContactLaw<T, NoCohesion>,
+    pbc: Option<&'a PeriodicBox>,
+    walls: &'a [Wall],
+    terms: &'a BodyTerms,
+    hx: &'a [HotPos],
+    hv: &'a [HotVel],
+    pi: &'a [u32],
+    pj: &'a [u32],
+    bps: &'a [u32],
+    mass: &'a [f64],
+    grav: &'a [DVec3],
+    has_grav: bool,
+    wchunk: usize,
+    dt: f64,
+}
+
+/// Outputs of one block (its bodies' forces, its pairs' buffers, its walls' histories).
+struct BlockTask<'a> {
+    k: usize,
+    fblk: &'a mut [DVec3],
+    tblk: &'a mut [DVec3],
+    st: &'a mut [ContactState],
+    fnv: &'a mut [f64],
+    kd: &'a mut [ContactKind],
+    cr: &'a mut [(DVec3, DVec3)],
+    wst: &'a mut [ContactState],
+    wk: &'a mut [ContactKind],
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_task_avx2<T: TangentialModel, C: CohesionModel>(
+    ctx: &BlockCtx<'_, T, C>,
+    t: BlockTask<'_>,
+) {
+    block_task(ctx, t)
+}
+
+#[inline(always)]
+fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t: BlockTask<'_>) {
+    let BlockCtx {
+        law,
+        law_nc,
+        pbc,
+        walls,
+        terms,
+        hx,
+        hv,
+        pi,
+        pj,
+        bps,
+        mass,
+        grav,
+        has_grav,
+        wchunk,
+        dt,
+    } = *ctx;
+    let BlockTask {
+        k,
+        fblk,
+        tblk,
+        st,
+        fnv,
+        kd,
+        cr,
+        wst,
+        wk,
+    } = t;
+    {
+        {
             let b0 = k * BODY_BLOCK;
             let p0 = bps[k] as usize;
             let nb = fblk.len();
@@ -455,7 +589,8 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
                 fblk[l] = fb;
                 tblk[l] = tb;
             }
-        });
+        }
+    }
 }
 
 /// Bodies per parallel task of the per-body passes (coarse enough that fork-join overhead is
@@ -893,7 +1028,33 @@ mod tests {
     /// 300 steps must have identical bits for 1, 2 and 3 threads.
     #[test]
     fn cross_block_sums_are_thread_count_independent() {
-        let run = || {
+        let r: Vec<Vec<u64>> = [1usize, 2, 3]
+            .iter()
+            .map(|&t| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .unwrap()
+                    .install(jostling_1728)
+            })
+            .collect();
+        assert_eq!(r[0], r[1]);
+        assert_eq!(r[0], r[2]);
+    }
+
+    /// The AVX2 build of the kernels (where the CPU has it) and the portable build give the
+    /// same bits.
+    #[test]
+    fn simd_and_portable_kernels_agree_bitwise() {
+        let a = jostling_1728();
+        PORTABLE_ONLY.store(true, std::sync::atomic::Ordering::Relaxed);
+        let b = jostling_1728();
+        PORTABLE_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
+        assert_eq!(a, b);
+    }
+
+    fn jostling_1728() -> Vec<u64> {
+        {
             let mut b = Bodies::new();
             let mut s: u64 = 12345;
             let mut rnd = || {
@@ -948,18 +1109,6 @@ mod tests {
                 .chain(&sim.bodies.omega)
                 .flat_map(|v| v.to_array().map(f64::to_bits))
                 .collect::<Vec<u64>>()
-        };
-        let r: Vec<Vec<u64>> = [1usize, 2, 3]
-            .iter()
-            .map(|&t| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .unwrap()
-                    .install(run)
-            })
-            .collect();
-        assert_eq!(r[0], r[1]);
-        assert_eq!(r[0], r[2]);
+        }
     }
 }
