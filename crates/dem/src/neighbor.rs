@@ -47,6 +47,51 @@ impl PeriodicBox {
     }
 }
 
+/// [`separation`] with the box lengths precomputed once per pass (no per-pair `hi − lo` and
+/// periodic-flag tests; a non-periodic axis gets an infinite half length). Same operations on
+/// the result, so the same bits.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MinImage {
+    l: [f64; 3],
+    half: [f64; 3],
+    any: bool,
+}
+
+impl MinImage {
+    pub(crate) fn new(pbc: Option<&PeriodicBox>) -> Self {
+        let mut m = MinImage {
+            l: [1.0; 3],
+            half: [f64::INFINITY; 3],
+            any: false,
+        };
+        if let Some(b) = pbc {
+            let l = b.len();
+            for k in 0..3 {
+                if b.periodic[k] {
+                    m.l[k] = l[k];
+                    m.half[k] = 0.5 * l[k];
+                    m.any = true;
+                }
+            }
+        }
+        m
+    }
+
+    /// Minimum-image xi − xj.
+    #[inline(always)]
+    pub(crate) fn sep(&self, xi: DVec3, xj: DVec3) -> DVec3 {
+        let mut d = xi - xj;
+        if self.any {
+            for k in 0..3 {
+                if d[k].abs() > self.half[k] {
+                    d[k] -= self.l[k] * (d[k] / self.l[k]).round();
+                }
+            }
+        }
+        d
+    }
+}
+
 /// Minimum image if a box is present.
 #[inline(always)]
 pub fn separation(pbc: Option<&PeriodicBox>, xi: DVec3, xj: DVec3) -> DVec3 {

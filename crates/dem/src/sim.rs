@@ -12,7 +12,7 @@ use crate::contact::{
 };
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
-use crate::neighbor::{separation, NeighborList, PeriodicBox, BODY_BLOCK};
+use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
 use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp};
 use crate::walls::Wall;
 use glam::DVec3;
@@ -478,6 +478,7 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
         wst,
         wk,
     } = t;
+    let mi = MinImage::new(pbc);
     {
         {
             let b0 = k * BODY_BLOCK;
@@ -492,7 +493,7 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                 let i = pik[q] as usize;
                 let j = pjk[q] as usize;
                 let (xi, xj) = (hx[i], hx[j]);
-                let del = separation(pbc, xi.x, xj.x);
+                let del = mi.sep(xi.x, xj.x);
                 let (ri, rj) = (xi.r, xj.r);
                 let lj = j - b0;
                 // Most list pairs do not interact: reject before loading velocities.
