@@ -141,6 +141,36 @@ pub struct FiguresConfig {
 #[serde(deny_unknown_fields)]
 pub struct ProfileConfig {
     pub profile: ProfileInfo,
+    pub bridges: BridgesConfig,
+}
+
+/// The granular-bridge experiments of §4 (issue 4): which runs, at which fidelity, with which
+/// contact parameters and protocols. The embedded structs are `rubble-experiments`' own (unknown
+/// keys are rejected there too).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BridgesConfig {
+    /// `paper` (the paper's grain counts) or `quick` (`quick_grains_per_layer` per layer).
+    pub fidelity: String,
+    pub quick_grains_per_layer: usize,
+    /// Independent packings per system (the paper profile: at least 3).
+    pub seeds: Vec<u64>,
+    pub layer_series: Vec<String>,
+    pub control: String,
+    pub cohesion_scaling: CohesionScaling,
+    pub grain_sweep: Vec<String>,
+    pub contact: rubble_experiments::bridge::ContactParams,
+    pub gravity: rubble_experiments::bridge::GravitySettings,
+    pub settle: rubble_experiments::bridge::SettleOptions,
+    pub pull: rubble_experiments::bridge::PullProtocol,
+    pub analysis: rubble_experiments::bridge::AnalysisOptions,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CohesionScaling {
+    pub system: String,
+    pub cs: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -543,6 +573,44 @@ impl PaperConfig {
     }
 }
 
+impl ProfileConfig {
+    fn check(&self, c: &mut Checker) {
+        let b = &self.bridges;
+        if !["paper", "quick"].contains(&b.fidelity.as_str()) {
+            c.fail(
+                "bridges.fidelity",
+                format!("is `{}`; allowed: paper, quick", b.fidelity),
+            );
+        }
+        if b.quick_grains_per_layer == 0 {
+            c.fail("bridges.quick_grains_per_layer", "is 0; must be ≥ 1".into());
+        }
+        let mut names: Vec<(&str, &str)> = b
+            .layer_series
+            .iter()
+            .map(|s| ("bridges.layer_series", s.as_str()))
+            .collect();
+        names.push(("bridges.control", &b.control));
+        names.push((
+            "bridges.cohesion_scaling.system",
+            &b.cohesion_scaling.system,
+        ));
+        names.extend(
+            b.grain_sweep
+                .iter()
+                .map(|s| ("bridges.grain_sweep", s.as_str())),
+        );
+        for (key, n) in names {
+            if let Err(e) = crate::stages::bridges::parse_system(n) {
+                c.fail(key, format!("{e}"));
+            }
+        }
+        for cs in &b.cohesion_scaling.cs {
+            c.positive("bridges.cohesion_scaling.cs", *cs);
+        }
+    }
+}
+
 impl Config {
     /// Loads `configs/rubble.toml` and `configs/profiles/<profile>.toml` under `root`.
     pub fn load(root: &Path, profile: &str) -> Result<Config, ConfigErrors> {
@@ -585,7 +653,16 @@ impl Config {
             }]));
         }
         let (paper, paper_text) = parse_typed::<PaperConfig>(paper_path)?;
-        let (profile_cfg, _) = parse_typed::<ProfileConfig>(profile_path)?;
+        let (profile_cfg, profile_text) = parse_typed::<ProfileConfig>(profile_path)?;
+        let mut pc = Checker {
+            file: profile_path,
+            text: &profile_text,
+            errors: vec![],
+        };
+        profile_cfg.check(&mut pc);
+        if !pc.errors.is_empty() {
+            return Err(ConfigErrors(pc.errors));
+        }
         let mut c = Checker {
             file: paper_path,
             text: &paper_text,

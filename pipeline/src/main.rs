@@ -159,7 +159,7 @@ fn real_main() -> Result<ExitCode> {
             let t0 = Instant::now();
             // Everything that can be wrong with the input is checked before the cache is touched.
             let config = Config::load(&root, &profile)?;
-            let dag = stages::paper_dag()?;
+            let dag = stages::paper_dag(&config)?;
             dag.closure(&targets)?;
             let resolver = ManifestResolver::new(&config)?;
             let cache = Cache::open(&cache_dir)?;
@@ -218,7 +218,7 @@ fn real_main() -> Result<ExitCode> {
         }
         Command::List { profile } => {
             let config = Config::load(&root, &profile)?;
-            let dag = stages::paper_dag()?;
+            let dag = stages::paper_dag(&config)?;
             let resolver = ManifestResolver::new(&config)?;
             let cache = Cache::open(&cache_dir)?;
             let status = dag.explain(&config, &cache, &resolver, &profile, &[])?;
@@ -239,7 +239,7 @@ fn real_main() -> Result<ExitCode> {
         }
         Command::Explain { stage, profile } => {
             let config = Config::load(&root, &profile)?;
-            let dag = stages::paper_dag()?;
+            let dag = stages::paper_dag(&config)?;
             dag.stage(&stage)?;
             let resolver = ManifestResolver::new(&config)?;
             let cache = Cache::open(&cache_dir)?;

@@ -1,5 +1,6 @@
 //! End-to-end tests of the `rubble` binary: bad input, missing data, SIGKILL at random moments,
-//! and two concurrent runs on one cache.
+//! and two concurrent runs on one cache. They run the `report` closure (analytic stages and the
+//! population), which takes well under a second; the simulations are tested in their crates.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -94,7 +95,7 @@ fn edit(root: &Path, from: &str, to: &str) {
 #[test]
 fn bad_config_names_file_line_key_and_touches_nothing() {
     let root = scratch(true);
-    let ok = rubble(root.path(), &["run", "--profile", "quick"]);
+    let ok = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(ok.status.success(), "{}", stderr(&ok));
     let before = snapshot_tree(root.path());
     let cases = [
@@ -145,7 +146,7 @@ fn bad_config_names_file_line_key_and_touches_nothing() {
     let original = std::fs::read_to_string(root.path().join("configs/rubble.toml")).unwrap();
     for (from, to, key, allowed) in cases {
         edit(root.path(), from, to);
-        let o = rubble(root.path(), &["run", "--profile", "quick"]);
+        let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
         let err = stderr(&o);
         assert!(!o.status.success(), "{to}: should fail");
         assert!(
@@ -184,7 +185,7 @@ fn unknown_stage_and_profile_list_the_valid_ones() {
 #[test]
 fn missing_data_fails_population_only_with_instructions() {
     let root = scratch(false);
-    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
@@ -212,9 +213,11 @@ fn missing_data_fails_population_only_with_instructions() {
 #[test]
 fn explain_names_the_changed_parameter_and_its_dependents() {
     let root = scratch(true);
-    assert!(rubble(root.path(), &["run", "--profile", "quick"])
-        .status
-        .success());
+    assert!(
+        rubble(root.path(), &["run", "--profile", "quick", "report"])
+            .status
+            .success()
+    );
     let o = rubble(root.path(), &["explain", "report", "--profile", "quick"]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("strength: fresh"), "{out}");
@@ -233,7 +236,7 @@ fn explain_names_the_changed_parameter_and_its_dependents() {
         out.contains("table1: would re-run") && out.contains("failure: fresh"),
         "{out}"
     );
-    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     let err = stderr(&o);
     for s in [
         "ran  strength",
@@ -246,16 +249,18 @@ fn explain_names_the_changed_parameter_and_its_dependents() {
     }
     // A comment edit re-runs nothing.
     edit(root.path(), "[strength]", "[strength]\n# a new comment");
-    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(stderr(&o).contains("nothing to do"), "{}", stderr(&o));
 }
 
 #[test]
 fn sigkill_at_any_moment_leaves_a_cache_that_later_runs_trust_correctly() {
     let reference = scratch(true);
-    assert!(rubble(reference.path(), &["run", "--profile", "quick"])
-        .status
-        .success());
+    assert!(
+        rubble(reference.path(), &["run", "--profile", "quick", "report"])
+            .status
+            .success()
+    );
     let want = snapshot_tree(&reference.path().join("out"));
     let want: Vec<_> = want
         .into_iter()
@@ -267,7 +272,7 @@ fn sigkill_at_any_moment_leaves_a_cache_that_later_runs_trust_correctly() {
         let mut child = Command::new(env!("CARGO_BIN_EXE_rubble"))
             .arg("--root")
             .arg(root.path())
-            .args(["run", "--profile", "quick", "--force"])
+            .args(["run", "--profile", "quick", "--force", "report"])
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
@@ -275,7 +280,7 @@ fn sigkill_at_any_moment_leaves_a_cache_that_later_runs_trust_correctly() {
         let _ = child.kill(); // SIGKILL on Unix
         let _ = child.wait();
     }
-    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let got: Vec<_> = snapshot_tree(&root.path().join("out"))
         .into_iter()
@@ -296,7 +301,7 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
         Command::new(env!("CARGO_BIN_EXE_rubble"))
             .arg("--root")
             .arg(root.path())
-            .args(["run", "--profile", "quick"])
+            .args(["run", "--profile", "quick", "report"])
             .output()
     };
     let (a, b) = std::thread::scope(|s| {
@@ -306,6 +311,6 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
     });
     assert!(a.status.success(), "{}", stderr(&a));
     assert!(b.status.success(), "{}", stderr(&b));
-    let o = rubble(root.path(), &["run", "--profile", "quick"]);
+    let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(stderr(&o).contains("nothing to do"));
 }

@@ -60,7 +60,7 @@ fn root() -> PathBuf {
 fn stage_values_snapshots() {
     let root = root();
     let config = Config::load(&root, "quick").expect("the shipped config is valid");
-    let dag = paper_dag().unwrap();
+    let dag = paper_dag(&config).unwrap();
     let cache_dir = tempfile::tempdir().unwrap();
     let out_dir = tempfile::tempdir().unwrap();
     let cache = Cache::open(cache_dir.path()).unwrap();
@@ -72,7 +72,9 @@ fn stage_values_snapshots() {
             &resolver,
             &RunOptions {
                 profile: "quick",
-                targets: vec![],
+                // The analytic side and the population (the report's closure); the bridge
+                // simulations get their own snapshot test with their validated quick profile.
+                targets: vec!["report".into()],
                 force: false,
                 jobs: 2,
                 out_dir: Some(out_dir.path()),

@@ -4,6 +4,7 @@
 //! its data files. Bump its version when its semantics change.
 
 pub mod analytic;
+pub mod bridges;
 pub mod figures;
 pub mod population;
 pub mod report;
@@ -26,9 +27,16 @@ fn to_json<T: serde::Serialize>(v: &T) -> Value {
     serde_json::to_value(v).expect("config sections serialise")
 }
 
-/// The DAG of the paper, in reading order.
-pub fn paper_dag() -> Result<Dag<Config>> {
-    Dag::new(vec![
+/// The DAG of the paper, in reading order. The simulation stages depend on the profile (which
+/// runs it lists), so the DAG is built from the config.
+pub fn paper_dag(config: &Config) -> Result<Dag<Config>> {
+    let mut stages = analytic_stages();
+    stages.extend(bridges::stages(config)?);
+    Dag::new(stages)
+}
+
+fn analytic_stages() -> Vec<Stage<Config>> {
+    vec![
         Stage::new(
             "size_distribution",
             1,
@@ -104,7 +112,7 @@ pub fn paper_dag() -> Result<Dag<Config>> {
             "fig_size_distribution",
         ])
         .optional_deps(&["population", "fig_population"]),
-    ])
+    ]
 }
 
 /// Resolves data entries through the data manifest named in the config.
