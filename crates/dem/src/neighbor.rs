@@ -267,70 +267,129 @@ impl NeighborList {
                 c
             }
         };
-        let rows: Vec<Vec<u32>> = (0..n)
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|i| {
-                let mut row = Vec::new();
-                if big[i] {
-                    for j in 0..n {
-                        if j == i || (big[j] && j < i) || (fixed[i] && fixed[j]) {
-                            continue;
+        // Fast path (no big bodies, every periodic axis has >= 3 cells, so the 27 stencil cells
+        // are distinct): a body is taken only from its own cell's bucket entries, hence each j
+        // once; rows are sorted as they are built, so the list comes out in (i, j) order
+        // without a global sort. Same pair set as the general path below.
+        let fast = !big.iter().any(|&b| b) && (0..3).all(|k| ncell[k] >= 3);
+        let mi = MinImage::new(pbc);
+        let pairs: Vec<(u32, u32)> = if fast {
+            const ROWS: usize = 256;
+            let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(ROWS))
+                .into_par_iter()
+                .map(|k| {
+                    let mut out: Vec<(u32, u32)> = Vec::with_capacity(ROWS * 8);
+                    for i in k * ROWS..((k + 1) * ROWS).min(n) {
+                        let c = cells[i];
+                        let mut cc = [[0i64; 3]; 3];
+                        let mut hk = [[0i64; 3]; 3];
+                        let mul = [HASH_X, HASH_Y, HASH_Z];
+                        for ax in 0..3 {
+                            for (d, dc) in (-1i64..=1).enumerate() {
+                                cc[ax][d] = wrap(c[ax] + dc, ax);
+                                hk[ax][d] = cc[ax][d].wrapping_mul(mul[ax]);
+                            }
                         }
-                        let rc = radius[i] + radius[j] + cut_extra;
-                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
-                            row.push(j as u32);
+                        let start = out.len();
+                        let (xi, ri, fi) = (pos[i], radius[i], fixed[i]);
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                for d in 0..3 {
+                                    let h = ((hk[0][a] ^ hk[1][b] ^ hk[2][d]) & mask) as usize;
+                                    let want = [cc[0][a], cc[1][b], cc[2][d]];
+                                    for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
+                                        let j = j as usize;
+                                        if j <= i || cells[j] != want || (fi && fixed[j]) {
+                                            continue;
+                                        }
+                                        let rc = ri + radius[j] + cut_extra;
+                                        if mi.sep(xi, pos[j]).length_squared() < rc * rc {
+                                            out.push((i as u32, j as u32));
+                                        }
+                                    }
+                                }
+                            }
                         }
+                        out[start..].sort_unstable();
                     }
-                    return row;
-                }
-                let c = cells[i];
-                let mut hs = [0usize; 27];
-                let mut m = 0;
-                for dx in -1..=1 {
-                    for dy in -1..=1 {
-                        for dz in -1..=1 {
-                            hs[m] =
-                                hash([wrap(c[0] + dx, 0), wrap(c[1] + dy, 1), wrap(c[2] + dz, 2)]);
-                            m += 1;
-                        }
-                    }
-                }
-                hs.sort_unstable();
-                let mut prev = usize::MAX;
-                for &h in &hs {
-                    if h == prev {
-                        continue;
-                    }
-                    prev = h;
-                    for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
-                        let j = j as usize;
-                        if j <= i || (fixed[i] && fixed[j]) {
-                            continue;
-                        }
-                        let rc = radius[i] + radius[j] + cut_extra;
-                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
-                            row.push(j as u32);
-                        }
-                    }
-                }
-                row
-            })
-            .collect();
-        // Assemble (i<j) pairs; big rows may contain j < i (small j) -> swap.
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(rows.iter().map(|r| r.len()).sum());
-        for (i, row) in rows.iter().enumerate() {
-            for &j in row {
-                let (a, b) = if (i as u32) < j {
-                    (i as u32, j)
-                } else {
-                    (j, i as u32)
-                };
-                pairs.push((a, b));
+                    out
+                })
+                .collect();
+            let mut pairs = Vec::with_capacity(parts.iter().map(|p| p.len()).sum());
+            for p in &parts {
+                pairs.extend_from_slice(p);
             }
-        }
-        pairs.par_sort_unstable();
-        pairs.dedup();
+            pairs
+        } else {
+            let rows: Vec<Vec<u32>> = (0..n)
+                .into_par_iter()
+                .with_min_len(256)
+                .map(|i| {
+                    let mut row = Vec::new();
+                    if big[i] {
+                        for j in 0..n {
+                            if j == i || (big[j] && j < i) || (fixed[i] && fixed[j]) {
+                                continue;
+                            }
+                            let rc = radius[i] + radius[j] + cut_extra;
+                            if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                                row.push(j as u32);
+                            }
+                        }
+                        return row;
+                    }
+                    let c = cells[i];
+                    let mut hs = [0usize; 27];
+                    let mut m = 0;
+                    for dx in -1..=1 {
+                        for dy in -1..=1 {
+                            for dz in -1..=1 {
+                                hs[m] = hash([
+                                    wrap(c[0] + dx, 0),
+                                    wrap(c[1] + dy, 1),
+                                    wrap(c[2] + dz, 2),
+                                ]);
+                                m += 1;
+                            }
+                        }
+                    }
+                    hs.sort_unstable();
+                    let mut prev = usize::MAX;
+                    for &h in &hs {
+                        if h == prev {
+                            continue;
+                        }
+                        prev = h;
+                        for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
+                            let j = j as usize;
+                            if j <= i || (fixed[i] && fixed[j]) {
+                                continue;
+                            }
+                            let rc = radius[i] + radius[j] + cut_extra;
+                            if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                                row.push(j as u32);
+                            }
+                        }
+                    }
+                    row
+                })
+                .collect();
+            // Assemble (i<j) pairs; big rows may contain j < i (small j) -> swap.
+            let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(rows.iter().map(|r| r.len()).sum());
+            for (i, row) in rows.iter().enumerate() {
+                for &j in row {
+                    let (a, b) = if (i as u32) < j {
+                        (i as u32, j)
+                    } else {
+                        (j, i as u32)
+                    };
+                    pairs.push((a, b));
+                }
+            }
+            pairs.par_sort_unstable();
+            pairs.dedup();
+            pairs
+        };
         // Carry history over from the old list.
         let old_pj = std::mem::take(&mut self.pj);
         let old_state = std::mem::take(&mut self.state);
@@ -403,5 +462,54 @@ impl NeighborList {
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         self.builds += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both build paths (fast: equal-size bodies; general: with one big body) must give exactly
+    /// the brute-force pair set within the cutoff, sorted by (i, j), in a periodic box.
+    #[test]
+    fn list_equals_brute_force_pairs() {
+        let mut s: u64 = 99;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pbc = PeriodicBox {
+            lo: DVec3::ZERO,
+            hi: DVec3::new(0.3, 0.25, 0.2),
+            periodic: [true, true, false],
+        };
+        for with_big in [false, true] {
+            let n = 3000;
+            let pos: Vec<DVec3> = (0..n)
+                .map(|_| DVec3::new(rnd() * 0.3, rnd() * 0.25, rnd() * 0.2))
+                .collect();
+            let mut radius: Vec<f64> = (0..n).map(|_| 0.004 + 0.002 * rnd()).collect();
+            if with_big {
+                radius[7] = 0.05;
+            }
+            let fixed = vec![false; n];
+            let (skin, extra) = (0.001, 0.0005);
+            let mut nl = NeighborList::new(skin);
+            nl.build(&pos, &radius, &fixed, extra, Some(&pbc));
+            let mut want = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let rc = radius[i] + radius[j] + extra + skin;
+                    if separation(Some(&pbc), pos[i], pos[j]).length_squared() < rc * rc {
+                        want.push((i as u32, j as u32));
+                    }
+                }
+            }
+            let got: Vec<(u32, u32)> = nl.pi.iter().copied().zip(nl.pj.iter().copied()).collect();
+            assert!(want.len() > 1000, "test must have many pairs");
+            assert_eq!(got, want, "with_big = {with_big}");
+        }
     }
 }
