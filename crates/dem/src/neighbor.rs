@@ -217,11 +217,19 @@ impl NeighborList {
             }
         }
         let origin = pbc.map(|b| b.lo).unwrap_or(DVec3::ZERO);
+        let box_len = pbc.map(|b| b.len()).unwrap_or(DVec3::ONE);
         let inv_cell = 1.0 / cell;
         let cell_of = |x: DVec3| -> [i64; 3] {
             let mut c = [0i64; 3];
             for k in 0..3 {
-                let mut v = ((x[k] - origin[k]) * inv_cell).floor();
+                // Positions are unwrapped: reduce periodic coordinates into [0, L) first, since
+                // L is not in general a whole number of cells (a body one or more boxes away
+                // would otherwise land in a cell that is not adjacent to its neighbours').
+                let mut rel = x[k] - origin[k];
+                if ncell[k] != i64::MAX && !(rel >= 0.0 && rel < box_len[k]) {
+                    rel = rel.rem_euclid(box_len[k]);
+                }
+                let mut v = (rel * inv_cell).floor();
                 if !v.is_finite() {
                     v = 0.0;
                 }
@@ -487,8 +495,9 @@ mod tests {
         };
         for with_big in [false, true] {
             let n = 3000;
+            // Unwrapped positions (up to two boxes away) exercise the periodic cell wrap.
             let pos: Vec<DVec3> = (0..n)
-                .map(|_| DVec3::new(rnd() * 0.3, rnd() * 0.25, rnd() * 0.2))
+                .map(|_| DVec3::new(rnd() * 0.9 - 0.3, rnd() * 0.5, rnd() * 0.2))
                 .collect();
             let mut radius: Vec<f64> = (0..n).map(|_| 0.004 + 0.002 * rnd()).collect();
             if with_big {
