@@ -610,6 +610,7 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
     let ref_pos = &ws.nlist.ref_pos;
     let have_ref = ref_pos.len() == n;
     let lim = 0.25 * ws.nlist.skin_m * ws.nlist.skin_m;
+    let avx2 = has_avx2();
     let (force, torque, im, ii, cons, rad) = (
         &bodies.force[..n],
         &bodies.torque[..n],
@@ -640,23 +641,26 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
                 &rad[r.clone()],
             );
             let refp: &[DVec3] = if have_ref { &ref_pos[r] } else { &[] };
-            let mut moved = false;
-            for i in 0..m {
-                let f = match cons[i] {
-                    Constraint::Axis(a) => a * force[i].dot(a),
-                    _ => force[i],
-                };
-                v[i] += f * (dtf * im[i]);
-                x[i] += v[i] * dt;
-                w[i] += torque[i] * (dtf * ii[i]);
-                (hx[i], hv[i]) = hot_of(x[i], rad[i], v[i], w[i], im[i]);
+            let c = DriftChunk {
+                x,
+                v,
+                w,
+                hx,
+                hv,
+                force,
+                torque,
+                im,
+                ii,
+                cons,
+                rad,
+                refp,
+            };
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU supports AVX2 (checked at run time by `has_avx2`).
+                return unsafe { drift_chunk_avx2(c, dt, dtf, lim) };
             }
-            if have_ref {
-                for i in 0..m {
-                    moved |= (x[i] - refp[i]).length_squared() > lim;
-                }
-            }
-            moved
+            drift_chunk(c, dt, dtf, lim)
         })
         .reduce(|| false, |a, b| a || b);
     !have_ref || moved
@@ -674,6 +678,7 @@ fn final_integrate(bodies: &mut Bodies, ws: &Workspace, dt: f64) -> bool {
         &bodies.pos[..n],
     );
     let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
+    let avx2 = has_avx2();
     bodies
         .vel
         .par_chunks_mut(BODY_CHUNK)
@@ -687,32 +692,163 @@ fn final_integrate(bodies: &mut Bodies, ws: &Workspace, dt: f64) -> bool {
             let (w, force, torque) = (&mut w[..m], &mut force[..m], &mut torque[..m]);
             let r = b0..b0 + m;
             let (im, ii, cons, pos) = (&im[r.clone()], &ii[r.clone()], &cons[r.clone()], &pos[r]);
-            let mut ok = true;
-            for i in 0..m {
-                add_cross(
-                    b0 + i,
-                    &mut force[i],
-                    &mut torque[i],
-                    cross_out,
-                    cross_start,
-                    cross,
-                );
-                let f = match cons[i] {
-                    Constraint::Axis(a) => a * force[i].dot(a),
-                    _ => force[i],
-                };
-                v[i] += f * (dtf * im[i]);
-                w[i] += torque[i] * (dtf * ii[i]);
-                let s = pos[i].element_sum()
-                    + v[i].element_sum()
-                    + w[i].element_sum()
-                    + force[i].element_sum()
-                    + torque[i].element_sum();
-                ok &= s.is_finite();
+            let c = KickChunk {
+                b0,
+                v,
+                w,
+                force,
+                torque,
+                im,
+                ii,
+                cons,
+                pos,
+                cross_out,
+                cross_start,
+                cross,
+            };
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU supports AVX2 (checked at run time by `has_avx2`).
+                return unsafe { kick_chunk_avx2(c, dtf) };
             }
-            ok
+            kick_chunk(c, dtf)
         })
         .reduce(|| true, |a, b| a && b)
+}
+
+/// One chunk of the drift pass (see [`initial_integrate`]).
+struct DriftChunk<'a> {
+    x: &'a mut [DVec3],
+    v: &'a mut [DVec3],
+    w: &'a mut [DVec3],
+    hx: &'a mut [HotPos],
+    hv: &'a mut [HotVel],
+    force: &'a [DVec3],
+    torque: &'a [DVec3],
+    im: &'a [f64],
+    ii: &'a [f64],
+    cons: &'a [Constraint],
+    rad: &'a [f64],
+    refp: &'a [DVec3],
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn drift_chunk_avx2(c: DriftChunk<'_>, dt: f64, dtf: f64, lim: f64) -> bool {
+    drift_chunk(c, dt, dtf, lim)
+}
+
+#[inline(always)]
+fn drift_chunk(c: DriftChunk<'_>, dt: f64, dtf: f64, lim: f64) -> bool {
+    let DriftChunk {
+        x,
+        v,
+        w,
+        hx,
+        hv,
+        force,
+        torque,
+        im,
+        ii,
+        cons,
+        rad,
+        refp,
+    } = c;
+    let m = x.len();
+    let (v, w, hx, hv) = (&mut v[..m], &mut w[..m], &mut hx[..m], &mut hv[..m]);
+    let (force, torque, im, ii, cons, rad) = (
+        &force[..m],
+        &torque[..m],
+        &im[..m],
+        &ii[..m],
+        &cons[..m],
+        &rad[..m],
+    );
+    for i in 0..m {
+        let f = match cons[i] {
+            Constraint::Axis(a) => a * force[i].dot(a),
+            _ => force[i],
+        };
+        v[i] += f * (dtf * im[i]);
+        x[i] += v[i] * dt;
+        w[i] += torque[i] * (dtf * ii[i]);
+        (hx[i], hv[i]) = hot_of(x[i], rad[i], v[i], w[i], im[i]);
+    }
+    let mut moved = false;
+    if !refp.is_empty() {
+        let refp = &refp[..m];
+        for i in 0..m {
+            moved |= (x[i] - refp[i]).length_squared() > lim;
+        }
+    }
+    moved
+}
+
+/// One chunk of the final pass (see [`final_integrate`]).
+struct KickChunk<'a> {
+    b0: usize,
+    v: &'a mut [DVec3],
+    w: &'a mut [DVec3],
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+    im: &'a [f64],
+    ii: &'a [f64],
+    cons: &'a [Constraint],
+    pos: &'a [DVec3],
+    cross_out: &'a [(DVec3, DVec3)],
+    cross_start: &'a [u32],
+    cross: &'a [u32],
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn kick_chunk_avx2(c: KickChunk<'_>, dtf: f64) -> bool {
+    kick_chunk(c, dtf)
+}
+
+#[inline(always)]
+fn kick_chunk(c: KickChunk<'_>, dtf: f64) -> bool {
+    let KickChunk {
+        b0,
+        v,
+        w,
+        force,
+        torque,
+        im,
+        ii,
+        cons,
+        pos,
+        cross_out,
+        cross_start,
+        cross,
+    } = c;
+    let m = v.len();
+    let (w, force, torque) = (&mut w[..m], &mut force[..m], &mut torque[..m]);
+    let (im, ii, cons, pos) = (&im[..m], &ii[..m], &cons[..m], &pos[..m]);
+    let mut ok = true;
+    for i in 0..m {
+        add_cross(
+            b0 + i,
+            &mut force[i],
+            &mut torque[i],
+            cross_out,
+            cross_start,
+            cross,
+        );
+        let f = match cons[i] {
+            Constraint::Axis(a) => a * force[i].dot(a),
+            _ => force[i],
+        };
+        v[i] += f * (dtf * im[i]);
+        w[i] += torque[i] * (dtf * ii[i]);
+        let s = pos[i].element_sum()
+            + v[i].element_sum()
+            + w[i].element_sum()
+            + force[i].element_sum()
+            + torque[i].element_sum();
+        ok &= s.is_finite();
+    }
+    ok
 }
 
 fn find_non_finite(bodies: &Bodies, step: u64) -> DemError {
