@@ -150,6 +150,8 @@ pub struct ProfileConfig {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BridgesConfig {
+    /// Whether this profile runs the bridge simulations at all (see the profile file for why).
+    pub enabled: bool,
     /// `paper` (the paper's grain counts) or `quick` (`quick_grains_per_layer` per layer).
     pub fidelity: String,
     pub quick_grains_per_layer: usize,

@@ -96,6 +96,9 @@ fn system_for(b: &BridgesConfig, run: &Run) -> Result<BridgeSystem> {
 pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
     let b = &config.profile.bridges;
     let mut stages = vec![];
+    if !b.enabled {
+        return Ok(stages);
+    }
     let mut pulls = vec![];
     for run in runs(b) {
         let system = system_for(b, &run).with_context(|| {
