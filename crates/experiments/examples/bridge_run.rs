@@ -23,6 +23,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         so = SettleOptions::quick();
         po = PullProtocol::quick();
     }
+    // HOLD=0 lets the boulders move on their axis while settling; QUENCH=1 turns quenching on.
+    if let Ok(v) = std::env::var("HOLD") {
+        so.hold_boulders_fixed = v != "0";
+    }
+    if let Ok(v) = std::env::var("QUENCH") {
+        so.quench = v == "1";
+    }
+    if let Ok(v) = std::env::var("RELEASE") {
+        so.release_s = v.parse()?;
+    }
+    so.snapshot_times_s.clear();
     if let Some(g) = sg {
         so.max_time_s = g;
     }
@@ -49,6 +60,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "settle: {} ({}) t={:.1} s steps={} dt={:.3e} E_r={:.3e} virial={:.3e} wall={ts:.1} s",
         r.settled, r.reason, r.time_s, r.steps, st.dt_s, r.energy_ratio, r.virial_ratio
+    );
+    println!(
+        "settle: grains settled at {:?} s, released={} held={} quench={} C#={:.2} gg={} gb={} top net force={:.3e} N",
+        r.grains_settled_time_s,
+        r.boulders_released,
+        r.boulders_held_fixed,
+        so.quench,
+        r.coordination,
+        r.grain_grain_contacts,
+        r.grain_boulder_contacts,
+        r.top_boulder_net_force_n
     );
     let t1 = Instant::now();
     let rec = pull(&st, 1.0, &po, &mut |_| {})?;

@@ -24,18 +24,14 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     );
     // The report is honest either way: settled iff the last E_r is below the threshold.
     assert_eq!(r.settled, r.energy_ratio < r.threshold);
-    // The boulders rest on the grains: attraction balanced by compressive grain contacts.
+    // The boulders were held where they were built; the grains settled onto both of them, so
+    // a chain of contacts links the boulders when the pull releases them.
+    assert!(st.report.boulders_held_fixed);
+    assert!(st.report.grain_boulder_contacts > 0);
     let proto = PullProtocol::quick();
     let coh = pull(&st, 1.0, &proto, &mut |_| {}).unwrap();
     let s0 = coh.samples[0];
-    assert!(
-        s0.bridge_tension_n < 0.0,
-        "settled bridge pushes the boulders apart"
-    );
-    assert!(
-        (-s0.bridge_tension_n - s0.f_grav_n).abs() < 0.3 * s0.f_grav_n,
-        "{s0:?}"
-    );
+    assert!(s0.connected, "{s0:?}");
     let mut control = st.clone();
     control.system.cohesive = false;
     let dry = pull(&control, 1.0, &proto, &mut |_| {}).unwrap();

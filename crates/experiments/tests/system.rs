@@ -150,6 +150,7 @@ fn settled_state_round_trips_bit_for_bit() {
     let bb: Vec<glam::DVec3> = back.shear.iter().map(|e| e.shear).collect();
     assert_eq!(bits(&sb), bits(&bb));
     assert_eq!(s, back);
+    assert_eq!(s.snapshots, back.snapshots);
     // Awkward values too: subnormals, extremes, many digits.
     let vals: [f64; 6] = [
         5e-324,
@@ -184,4 +185,42 @@ fn runs_are_identical_for_one_and_two_threads() {
     let (a, b) = (run(1), run(2));
     assert_eq!(a.0, b.0);
     assert_eq!(a.1, b.1);
+}
+
+#[test]
+fn held_boulders_stay_put_and_snapshots_are_taken_at_the_requested_times() {
+    let s = short_settle();
+    let init = tiny().build_bodies().unwrap();
+    // 200 s cannot settle the grains, so the boulders are never released: held exactly.
+    assert!(s.report.boulders_held_fixed && !s.report.boulders_released);
+    assert_eq!(s.pos[0], init.pos[0]);
+    assert_eq!(s.pos[1], init.pos[1]);
+    let req: Vec<f64> = s.snapshots.iter().map(|x| x.requested_t_s).collect();
+    assert_eq!(req, SettleOptions::quick().snapshot_times_s);
+    for sn in &s.snapshots {
+        assert!(
+            (sn.t_s - sn.requested_t_s).abs() <= 0.5 * s.dt_s + 1e-9,
+            "{}",
+            sn.t_s
+        );
+        assert_eq!(sn.pos.len(), s.radius.len());
+    }
+    // t = 0 is the built lattice; later snapshots show the grains falling onto the boulders.
+    assert_eq!(s.snapshots[0].pos, init.pos);
+    let moved = |k: usize| {
+        s.snapshots[k]
+            .pos
+            .iter()
+            .zip(&init.pos)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max)
+    };
+    assert!(moved(2) > moved(1) && moved(1) > 0.0);
+    // Bad snapshot times are refused with the parameter's name.
+    let bad = SettleOptions {
+        snapshot_times_s: vec![1e9],
+        ..SettleOptions::quick()
+    };
+    let e = settle(&tiny(), &ContactParams::paper_default(), &bad, &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("snapshot_times_s"), "{e}");
 }

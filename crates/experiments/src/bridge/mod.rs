@@ -16,7 +16,7 @@ pub mod system;
 pub use params::ContactParams;
 pub use pull::{pull, ContactForce, NetworkSnapshot, PullProtocol, PullRecord, PullSample};
 pub use settle::{settle, SettleOptions};
-pub use state::{SettleReport, SettledState, ShearEntry};
+pub use state::{SettleReport, SettleSnapshot, SettledState, ShearEntry};
 pub use summary::{summarize, AnalysisOptions, BridgeSummary};
 pub use system::{
     paper_l1_count, BridgeGeometry, BridgeSystem, Fidelity, GravitySettings, PAPER_L1_COUNTS,

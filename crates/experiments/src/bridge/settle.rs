@@ -6,16 +6,28 @@
 //! KE/|U_grav| — cannot be satisfied at t = 0 by a lattice that has not moved yet (the initial
 //! random velocities are tiny): the system must first fall together under self-gravity and then
 //! lose six orders of magnitude of that kinetic energy. KE/|U_grav| is reported alongside.
-
+//!
+//! **Boulders held during settling** (default, [`SettleOptions::hold_boulders_fixed`]): the
+//! two 1675 kg boulders are `Constraint::Fixed` while the grains settle, so E_r measures the
+//! grains. Free on their axis, the boulders ring on the grains' contact springs
+//! (ω = √(N k_n/M) ≈ 0.2 rad/s for ~20 contacts, damping rate N γ_n m_grain/(2M) ≈ 1e-3 /s):
+//! E_r = 1e-6 then takes many thousand seconds that say nothing about the grain packing. The
+//! paper only says the boulders move in 1D; the pull releases them to their axis, and its 5 s
+//! hold (plus the first load steps) lets the boulder–grain contacts take up the boulders'
+//! weight (a static compression of ~f_g/(N k_n) ≈ µm).
 use super::params::ContactParams;
-use super::state::{build_sim, shear_entries, BridgeSim, SettleReport, SettledState};
-use super::system::BridgeSystem;
+use super::state::{
+    build_sim, shear_entries, BridgeSim, SettleReport, SettleSnapshot, SettledState,
+};
+use super::system::{BridgeSystem, BOTTOM, TOP};
 use super::Progress;
 use crate::error::{invalid, Result};
+use glam::DVec3;
+use rubble_dem::{Constraint, ContactKind};
 use serde::{Deserialize, Serialize};
 
 /// When to stop settling.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SettleOptions {
     /// E_r threshold (paper: 1e-6).
@@ -33,9 +45,31 @@ pub struct SettleOptions {
     /// a preparation, not part of the measurement.
     pub quench: bool,
     /// Once E_r < threshold, the run continues this long without quenching and must still
-    /// satisfy E_r < threshold (against the same peak) to count as settled \[s\]. Default 5 s:
-    /// as long as the pull's hold, the window in which the state must stay quiet.
+    /// satisfy E_r < threshold at every check (against the same peak) to count as settled \[s\].
+    /// Applies with or without quenching: without rolling resistance the grains keep slow
+    /// rolling modes whose E_r crosses 1e-6 only at turning points, which is not rest. Default
+    /// 5 s: as long as the pull's hold, the window in which the state must stay quiet.
     pub verify_s: f64,
+    /// Hold both boulders `Constraint::Fixed` while settling (the pull releases them to their
+    /// axis constraint). Default true: see the module documentation.
+    #[serde(default = "yes")]
+    pub hold_boulders_fixed: bool,
+    /// With `hold_boulders_fixed`: once the grains meet the criterion, release the boulders to
+    /// their axis and, for at least this long, stop a boulder whenever it moves against its
+    /// net axial force (grains untouched); then the whole system (boulders included) must meet
+    /// the criterion again and hold it for `verify_s` without any quenching. 0: the boulders
+    /// stay fixed to the end and the pull releases them \[s\].
+    #[serde(default)]
+    pub release_s: f64,
+    /// Record the positions of all bodies at these settling times \[s\] (Fig. 3: 0, 1000,
+    /// 2000 s). A time after the end of settling is not recorded (the state's `pos` is the
+    /// final one); radii are [`SettledState::radius`].
+    #[serde(default)]
+    pub snapshot_times_s: Vec<f64>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl SettleOptions {
@@ -48,18 +82,24 @@ impl SettleOptions {
             check_every_s: 1.0,
             quench: false,
             verify_s: 5.0,
+            hold_boulders_fixed: true,
+            release_s: 0.0,
+            snapshot_times_s: vec![0.0, 1000.0, 2000.0],
         }
     }
 
-    /// Quick profile: same criterion, a 600 s guard, and kinetic quenching so a small system
-    /// can come to rest inside it (the paper profile relies on contact dissipation alone).
+    /// Quick profile: same criterion and boulder hold, no quenching (it freezes the grain layer
+    /// at C# ≈ 1.5–2.3), a 600 s guard (the pipeline's quick profile sets its own).
     pub fn quick() -> Self {
         Self {
             energy_ratio_threshold: 1e-6,
             max_time_s: 600.0,
             check_every_s: 1.0,
-            quench: true,
+            quench: false,
             verify_s: 5.0,
+            hold_boulders_fixed: true,
+            release_s: 0.0,
+            snapshot_times_s: vec![0.0, 100.0, 200.0],
         }
     }
 
@@ -84,6 +124,18 @@ impl SettleOptions {
         if !(self.verify_s >= 0.0 && self.verify_s.is_finite()) {
             return Err(invalid("verify_s", self.verify_s, "finite and >= 0 s"));
         }
+        if !(self.release_s >= 0.0 && self.release_s.is_finite()) {
+            return Err(invalid("release_s", self.release_s, "finite and >= 0 s"));
+        }
+        for &t in &self.snapshot_times_s {
+            if !(t >= 0.0 && t <= self.max_time_s) {
+                return Err(invalid(
+                    "snapshot_times_s",
+                    t,
+                    "every time within 0..=max_time_s",
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -100,6 +152,34 @@ fn quench(sim: &mut BridgeSim) {
     }
 }
 
+/// Touching pairs at the current force evaluation: (grain–grain, grain–boulder).
+fn contact_counts(sim: &BridgeSim) -> (u32, u32) {
+    let nl = &sim.ws.nlist;
+    let (mut gg, mut gb) = (0, 0);
+    for p in 0..nl.len() {
+        if sim.ws.pair_kind[p] == ContactKind::None {
+            continue;
+        }
+        if (nl.pi[p] as usize) < 2 || (nl.pj[p] as usize) < 2 {
+            gb += 1;
+        } else {
+            gg += 1;
+        }
+    }
+    (gg, gb)
+}
+
+/// Stop a boulder moving against its net axial force (the release phase: only the boulders'
+/// slow ringing on the grains' springs is removed; the grains move freely).
+fn quench_boulders(sim: &mut BridgeSim) {
+    let b = &mut sim.bodies;
+    for i in [BOTTOM, TOP] {
+        if b.vel[i].dot(b.force[i]) < 0.0 {
+            b.vel[i] = DVec3::ZERO;
+        }
+    }
+}
+
 /// Build `system` and run it until E_r < threshold or the time guard (reported in
 /// `report.settled`, never silently).
 pub fn settle(
@@ -109,7 +189,12 @@ pub fn settle(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<SettledState> {
     options.validate()?;
-    let bodies = system.build_bodies()?;
+    let mut bodies = system.build_bodies()?;
+    if options.hold_boulders_fixed {
+        for k in [BOTTOM, TOP] {
+            bodies.set_constraint(k, Constraint::Fixed);
+        }
+    }
     let mut sim = build_sim(bodies, system, params, system.cs_settle, None)?;
     let every = ((options.check_every_s / sim.dt_s).round() as u64).max(1);
     let max_steps = (options.max_time_s / sim.dt_s).ceil() as u64;
@@ -119,12 +204,41 @@ pub fn settle(
     let verify_steps = (options.verify_s / sim.dt_s).round() as u64;
     // While verifying: the step at which the free (unquenched) window ends.
     let mut verifying_until: Option<u64> = None;
+    let mut grains_settled_s: Option<f64> = None;
+    let mut times = options.snapshot_times_s.clone();
+    times.sort_by(|a, b| a.total_cmp(b));
+    times.dedup();
+    let mut pending = times.into_iter().peekable();
+    let mut snapshots = Vec::new();
+    // A snapshot is taken at the first step whose time is within half a step of (or past) t.
+    let mut take = |sim: &BridgeSim, snapshots: &mut Vec<SettleSnapshot>| {
+        while let Some(&t) = pending.peek() {
+            if sim.time_s + 0.5 * sim.dt_s < t {
+                break;
+            }
+            pending.next();
+            snapshots.push(SettleSnapshot {
+                requested_t_s: t,
+                t_s: sim.time_s,
+                pos: sim.bodies.pos.clone(),
+            });
+        }
+    };
+    take(&sim, &mut snapshots);
+    let release_steps = (options.release_s / sim.dt_s).round() as u64;
+    // Boulders released to their axis (at this step), when `release_s > 0`.
+    let mut released_at: Option<u64> = None;
     let (settled, reason, er) = loop {
         for _ in 0..every {
             sim.run(1)?;
-            if options.quench && verifying_until.is_none() {
-                quench(&mut sim);
+            if verifying_until.is_none() {
+                if released_at.is_some() {
+                    quench_boulders(&mut sim);
+                } else if options.quench {
+                    quench(&mut sim);
+                }
             }
+            take(&sim, &mut snapshots);
         }
         let ke = sim.kinetic_energy();
         peak = peak.max(ke);
@@ -137,13 +251,22 @@ pub fn settle(
             value: er,
         });
         let below = er < options.energy_ratio_threshold;
-        match verifying_until {
-            None if below && (verify_steps == 0 || !options.quench) => {
+        match (verifying_until, released_at) {
+            (None, None) if below && options.hold_boulders_fixed && release_steps > 0 => {
+                for k in [BOTTOM, TOP] {
+                    sim.bodies.set_constraint(k, Constraint::Axis(DVec3::Z));
+                }
+                sim.refresh();
+                released_at = Some(sim.steps);
+                grains_settled_s = Some(sim.time_s);
+            }
+            (None, Some(r)) if below && sim.steps < r + release_steps => {}
+            (None, _) if below && verify_steps == 0 => {
                 break (true, "energy ratio below threshold".to_string(), er)
             }
-            None if below => verifying_until = Some(sim.steps + verify_steps),
-            Some(_) if !below => verifying_until = None,
-            Some(end) if sim.steps >= end => {
+            (None, _) if below => verifying_until = Some(sim.steps + verify_steps),
+            (Some(_), _) if !below => verifying_until = None,
+            (Some(end), _) if sim.steps >= end => {
                 break (
                     true,
                     "energy ratio below threshold (held without quenching)".to_string(),
@@ -157,7 +280,11 @@ pub fn settle(
         }
     };
     let u = gravity.potential_energy(&sim.bodies);
+    let contacts = contact_counts(&sim);
     let b = &sim.bodies;
+    // Net axial force on the top boulder (gravity + contacts, +z): what it feels when the pull
+    // releases it (≈ −f_g if it does not yet rest on the grains).
+    let top_net = b.force[TOP].z;
     Ok(SettledState {
         system: system.clone(),
         params: *params,
@@ -168,6 +295,7 @@ pub fn settle(
         radius: b.radius.clone(),
         mass: b.mass.clone(),
         shear: shear_entries(&sim),
+        snapshots,
         report: SettleReport {
             settled,
             reason,
@@ -177,6 +305,13 @@ pub fn settle(
             peak_kinetic_energy_j: peak,
             time_s: sim.time_s,
             steps: sim.steps,
+            boulders_held_fixed: options.hold_boulders_fixed,
+            grains_settled_time_s: grains_settled_s,
+            boulders_released: released_at.is_some(),
+            grain_grain_contacts: contacts.0,
+            grain_boulder_contacts: contacts.1,
+            coordination: (2 * contacts.0 + contacts.1) as f64 / (b.len() - 2) as f64,
+            top_boulder_net_force_n: top_net,
             history,
         },
     })

@@ -43,8 +43,44 @@ pub struct SettleReport {
     pub time_s: f64,
     /// Steps taken.
     pub steps: u64,
+    /// Whether the boulders were held `Fixed` while settling (then E_r measures the grains).
+    #[serde(default)]
+    pub boulders_held_fixed: bool,
+    /// When the grains alone met the criterion with the boulders held \[s\] (None: never, or
+    /// not held).
+    #[serde(default)]
+    pub grains_settled_time_s: Option<f64>,
+    /// Whether the boulders were released to their axis during settling (`release_s > 0`).
+    #[serde(default)]
+    pub boulders_released: bool,
+    /// Touching grain–grain pairs at the end.
+    #[serde(default)]
+    pub grain_grain_contacts: u32,
+    /// Touching grain–boulder pairs at the end.
+    #[serde(default)]
+    pub grain_boulder_contacts: u32,
+    /// Coordination number C# = (2 N_gg + N_gb)/N_grains at the end (a loose, frozen packing
+    /// has C# ≈ 2; a mechanically stable frictional packing ≈ 4–6).
+    #[serde(default)]
+    pub coordination: f64,
+    /// Net +z force (gravity and contacts) on the top boulder at the end \[N\]: what it feels
+    /// when the pull releases it (≈ −f_g while it does not rest on the grains, ≈ 0 when it
+    /// does).
+    #[serde(default)]
+    pub top_boulder_net_force_n: f64,
     /// (t \[s\], KE \[J\], E_r) at each check.
     pub history: Vec<(f64, f64, f64)>,
+}
+
+/// Positions of every body at one settling time (Fig. 3; radii are [`SettledState::radius`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleSnapshot {
+    /// The time asked for (`SettleOptions::snapshot_times_s`) \[s\].
+    pub requested_t_s: f64,
+    /// The simulated time of the step taken (within half a step of the request) \[s\].
+    pub t_s: f64,
+    /// Positions \[m\] (body order: bottom boulder, top boulder, grains).
+    pub pos: Vec<DVec3>,
 }
 
 /// Everything a pull needs, serialisable; f64 values survive JSON bit for bit (serde_json with
@@ -70,6 +106,9 @@ pub struct SettledState {
     /// Shear histories of the touching pairs (pair order), so a pull continues the contacts
     /// exactly instead of re-growing them.
     pub shear: Vec<ShearEntry>,
+    /// Position snapshots during settling (for Fig. 3), in time order.
+    #[serde(default)]
+    pub snapshots: Vec<SettleSnapshot>,
     /// How settling ended.
     pub report: SettleReport,
 }
