@@ -38,7 +38,11 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     assert_eq!(dry.hamaker_effective_n_m, 0.0);
     for rec in [&coh, &dry] {
         assert!(rec.apart, "{}", rec.stop_reason);
-        assert!(rec.snapshots.iter().any(|s| s.label == "break"));
+        // A bridge that links the boulders at the start must be seen breaking (the dry control's
+        // grains may touch only one held boulder, then there is nothing to break).
+        if rec.samples[0].connected {
+            assert!(rec.snapshots.iter().any(|s| s.label == "break"));
+        }
     }
     let a = AnalysisOptions::default();
     let sc = summarize(&st, &coh, &a).unwrap();
