@@ -10,7 +10,7 @@ use crate::config::{BridgesConfig, Config};
 use crate::dag::{Outputs, Stage, StageInput};
 use anyhow::{bail, Context, Result};
 use rubble_experiments::bridge::{
-    pull, settle, summarize, AnalysisOptions, BridgeSystem, Fidelity, SettledState,
+    pull, settle, summarize, AnalysisOptions, BridgeSystem, Fidelity, PullRecord, SettledState,
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -152,6 +152,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         )
         .deps(&pull_deps),
     );
+    stages.extend(figure_stage(config));
     Ok(stages)
 }
 
@@ -369,4 +370,410 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         "cohesion_scaling": {"system": b.cohesion_scaling.system, "runs": scaling},
         "grain_sweep": {"systems": sweep, "fitted_s_yy_n_per_m": fitted_s_yy},
     })))
+}
+
+/// Figure stage over the pull records (and the aggregate): Figs. 3–8.
+pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
+    let b = &config.profile.bridges;
+    if !b.enabled {
+        return None;
+    }
+    let seed = *b.seeds.first()?;
+    let id = |system: &str, cs: f64, cohesive: bool| {
+        format!(
+            "pull.{}",
+            Run {
+                system: system.into(),
+                cs,
+                cohesive,
+                seed
+            }
+            .id()
+        )
+    };
+    let mut deps: Vec<String> = vec!["bridges".into()];
+    deps.extend(b.layer_series.iter().map(|s| id(s, 1.0, true)));
+    deps.push(id(&b.control, 0.0, false));
+    deps.push(id(&b.control, 1.0, true));
+    deps.extend(
+        b.cohesion_scaling
+            .cs
+            .iter()
+            .map(|&cs| id(&b.cohesion_scaling.system, cs, true)),
+    );
+    deps.extend(b.grain_sweep.iter().map(|s| id(s, 1.0, true)));
+    deps.sort();
+    deps.dedup();
+    Some(
+        Stage::new(
+            "fig_bridges",
+            1,
+            "Figs. 3–8: bridge snapshots, Δf–separation, contacts, force chains, C_s scaling, grain sizes",
+            move |c: &Config| json!({
+                "figures": c.paper.figures,
+                "seed": seed,
+                "layer_series": c.profile.bridges.layer_series,
+                "control": c.profile.bridges.control,
+                "cohesion_scaling": c.profile.bridges.cohesion_scaling,
+                "grain_sweep": c.profile.bridges.grain_sweep,
+                "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m,
+            }),
+            fig_bridges,
+        )
+        .deps(&deps),
+    )
+}
+
+fn fig_bridges(input: &StageInput) -> Result<Outputs> {
+    use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
+    #[derive(Deserialize)]
+    struct P {
+        figures: crate::config::FiguresConfig,
+        seed: u64,
+        layer_series: Vec<String>,
+        control: String,
+        cohesion_scaling: crate::config::CohesionScaling,
+        grain_sweep: Vec<String>,
+        s_yy_n_per_m: f64,
+    }
+    let p: P = input.params()?;
+    let size = (p.figures.width_px, p.figures.height_px);
+    let record = |system: &str, cs: f64, cohesive: bool| -> Result<(PullRecord, Value)> {
+        let id = format!(
+            "pull.{}",
+            Run {
+                system: system.into(),
+                cs,
+                cohesive,
+                seed: p.seed
+            }
+            .id()
+        );
+        let rec: PullRecord = serde_json::from_slice(input.upstream_file(&id, "record.json")?)
+            .with_context(|| format!("{id}: record.json"))?;
+        Ok((rec, input.upstream_json(&id, "values.json")?))
+    };
+    let mut out = Outputs::new();
+    let mut emit = |name: &str, fig: Figure| -> Result<()> {
+        out.insert(format!("{name}.png"), render_png(&fig)?);
+        out.insert(format!("{name}.svg"), render_svg(&fig)?.into_bytes());
+        Ok(())
+    };
+    let range = |vals: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = vals
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        if lo.is_finite() && hi > lo {
+            let pad = 0.05 * (hi - lo);
+            (lo - pad, hi + pad)
+        } else {
+            (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+        }
+    };
+
+    // Fig. 4: Δf vs separation change, each layer count, the dry control, the 2.3 N/m guide.
+    let mut layers = vec![];
+    let mut series = vec![];
+    for (i, s) in p.layer_series.iter().enumerate() {
+        series.push((
+            format!("{s} cohesive"),
+            record(s, 1.0, true)?.0,
+            palette::SERIES[(i + 1) % palette::SERIES.len()],
+        ));
+    }
+    series.push((
+        format!("{} non-cohesive", p.control),
+        record(&p.control, 0.0, false)?.0,
+        palette::NON_COHESIVE,
+    ));
+    let pts = |r: &PullRecord| {
+        r.samples
+            .iter()
+            .filter(|s| s.t_s >= r.protocol.hold_s)
+            .map(|s| (s.separation_change_m, s.delta_f_n))
+            .collect::<Vec<_>>()
+    };
+    let (x0, x1) = range(&mut series.iter().flat_map(|(_, r, _)| pts(r)).map(|p| p.0));
+    let (y0, y1) = range(&mut series.iter().flat_map(|(_, r, _)| pts(r)).map(|p| p.1));
+    for (label, r, color) in &series {
+        layers.push(Layer::Line {
+            label: label.clone(),
+            points: pts(r),
+            color: *color,
+            dashed: false,
+        });
+    }
+    layers.push(Layer::Line {
+        label: "paper's guide, slope 2.3 N/m".into(),
+        points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
+        color: palette::GUIDE,
+        dashed: true,
+    });
+    emit(
+        "fig4",
+        Figure {
+            title: "Fig. 4: net pull on the top boulder vs separation change".into(),
+            x: Axis::linear("Separation change [m]", x0, x1),
+            y: Axis::linear("Δf = f_p − f_g [N]", y0, y1),
+            layers,
+            legend: true,
+            size_px: size,
+        },
+    )?;
+
+    // Fig. 5: contacts in tension and compression over time, L1 system of the layer series.
+    let (rec, _) = record(&p.layer_series[0], 1.0, true)?;
+    let t: Vec<f64> = rec.samples.iter().map(|s| s.t_s).collect();
+    let tension: Vec<(f64, f64)> = rec
+        .samples
+        .iter()
+        .map(|s| (s.t_s, f64::from(s.gg_tension + s.gb_tension)))
+        .collect();
+    let compression: Vec<(f64, f64)> = rec
+        .samples
+        .iter()
+        .map(|s| (s.t_s, f64::from(s.gg_compression + s.gb_compression)))
+        .collect();
+    let ymax = tension
+        .iter()
+        .chain(&compression)
+        .map(|p| p.1)
+        .fold(1.0, f64::max);
+    emit(
+        "fig5",
+        Figure {
+            title: format!(
+                "Fig. 5: contacts in tension and compression, {}",
+                p.layer_series[0]
+            ),
+            x: Axis::linear(
+                "Time since settling [s]",
+                0.0,
+                t.last().copied().unwrap_or(1.0).max(1.0),
+            ),
+            y: Axis::linear("Contacts", 0.0, 1.05 * ymax),
+            layers: vec![
+                Layer::Line {
+                    label: "in tension".into(),
+                    points: tension,
+                    color: palette::TENSION,
+                    dashed: false,
+                },
+                Layer::Line {
+                    label: "in compression".into(),
+                    points: compression,
+                    color: palette::COMPRESSION,
+                    dashed: false,
+                },
+            ],
+            legend: true,
+            size_px: size,
+        },
+    )?;
+
+    // Fig. 6: force chains before and after the first fracture, side (x–z) and top (x–y) views.
+    for label in ["pre_onset", "post_onset"] {
+        let Some(snap) = rec.snapshots.iter().find(|s| s.label == label) else {
+            continue;
+        };
+        for (view, axes) in [("side", [0usize, 2]), ("top", [0usize, 1])] {
+            let proj = |i: u32| {
+                let v = snap.pos[i as usize];
+                let a = [v.x, v.y, v.z];
+                (a[axes[0]], a[axes[1]])
+            };
+            let seg = |tension: bool| -> Vec<((f64, f64), (f64, f64))> {
+                snap.contacts
+                    .iter()
+                    .filter(|c| (c.fn_n < 0.0) == tension)
+                    // Contacts across a periodic face would draw across the box: skip long ones.
+                    .filter(|c| {
+                        let (a, b) = (proj(c.i), proj(c.j));
+                        ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() < 1.2
+                    })
+                    .map(|c| (proj(c.i), proj(c.j)))
+                    .collect()
+            };
+            let c = if view == "side" {
+                (0.75, 1.25)
+            } else {
+                (0.75, 0.75)
+            };
+            let half = if view == "side" { 0.6 } else { 0.75 };
+            emit(
+                &format!("fig6_{view}_{label}"),
+                Figure {
+                    title: format!(
+                        "Fig. 6: force chains, {view} view, {} (t = {:.0} s)",
+                        label.replace('_', " "),
+                        snap.t_s
+                    ),
+                    x: Axis::linear("x [m]", c.0 - half, c.0 + half),
+                    y: Axis::linear(
+                        if view == "side" { "z [m]" } else { "y [m]" },
+                        c.1 - half,
+                        c.1 + half,
+                    ),
+                    layers: vec![
+                        Layer::Segments {
+                            label: "compression".into(),
+                            segments: seg(false),
+                            color: palette::COMPRESSION,
+                            width_px: 2,
+                        },
+                        Layer::Segments {
+                            label: "tension".into(),
+                            segments: seg(true),
+                            color: palette::TENSION,
+                            width_px: 2,
+                        },
+                    ],
+                    legend: true,
+                    size_px: (size.1, size.1),
+                },
+            )?;
+        }
+    }
+
+    // Fig. 3: side views of the cohesive and non-cohesive L1 bridges at the start and end of the pull.
+    for (name, cohesive) in [("cohesive", true), ("non_cohesive", false)] {
+        let (r, _) = if cohesive {
+            record(&p.control, 1.0, true)?
+        } else {
+            record(&p.control, 0.0, false)?
+        };
+        for label in ["start", "final"] {
+            let Some(snap) = r.snapshots.iter().find(|s| s.label == label) else {
+                continue;
+            };
+            let colors = r
+                .radius
+                .iter()
+                .enumerate()
+                .map(|(i, _)| {
+                    if i < 2 {
+                        palette::GUIDE
+                    } else if cohesive {
+                        palette::TENSION
+                    } else {
+                        palette::NON_COHESIVE
+                    }
+                })
+                .collect();
+            emit(
+                &format!("fig3_{name}_{label}"),
+                Figure {
+                    title: format!(
+                        "Fig. 3: {} {} bridge, {label} of pull (t = {:.0} s)",
+                        p.control,
+                        name.replace('_', "-"),
+                        snap.t_s
+                    ),
+                    x: Axis::linear("x [m]", 0.0, 1.5),
+                    y: Axis::linear("z [m]", 0.5, 2.0),
+                    layers: vec![Layer::Spheres {
+                        label: String::new(),
+                        centres: snap.pos.iter().map(|v| (v.x, v.z)).collect(),
+                        radii: r.radius.clone(),
+                        colors,
+                    }],
+                    legend: false,
+                    size_px: (size.1, size.1),
+                },
+            )?;
+        }
+    }
+
+    // Figs. 7 and 8: normal stress (bridge tension over the narrowest cross-section) vs separation.
+    let stress_curve = |system: &str, cs: f64, scale: f64| -> Result<Vec<(f64, f64)>> {
+        let (r, v) = record(system, cs, true)?;
+        let area = v["summary"]["profile"]["area_m2"]
+            .as_f64()
+            .filter(|a| *a > 0.0)
+            .unwrap_or(f64::NAN);
+        Ok(r.samples
+            .iter()
+            .filter(|s| s.t_s >= r.protocol.hold_s)
+            .map(|s| (s.separation_change_m, s.bridge_tension_n / area * scale))
+            .collect())
+    };
+    let mut layers = vec![];
+    for (i, &cs) in p.cohesion_scaling.cs.iter().enumerate() {
+        layers.push(Layer::Line {
+            label: format!("C_s = {cs}"),
+            points: stress_curve(&p.cohesion_scaling.system, cs, 1.0 / cs)?,
+            color: palette::SERIES[i % palette::SERIES.len()],
+            dashed: false,
+        });
+    }
+    let all: Vec<(f64, f64)> = layers
+        .iter()
+        .flat_map(|l| match l {
+            Layer::Line { points, .. } => points.clone(),
+            _ => vec![],
+        })
+        .collect();
+    let (x0, x1) = range(&mut all.iter().map(|p| p.0));
+    let (y0, y1) = range(&mut all.iter().map(|p| p.1));
+    emit(
+        "fig7",
+        Figure {
+            title: format!("Fig. 7: normal stress / C_s, {}", p.cohesion_scaling.system),
+            x: Axis::linear("Separation change [m]", x0, x1),
+            y: Axis::linear("Normal stress / C_s [Pa]", y0, y1),
+            layers,
+            legend: true,
+            size_px: size,
+        },
+    )?;
+    let mut layers = vec![];
+    for (i, s) in p.grain_sweep.iter().enumerate() {
+        layers.push(Layer::Line {
+            label: s.clone(),
+            points: stress_curve(s, 1.0, 1.0)?,
+            color: palette::SERIES[i % palette::SERIES.len()],
+            dashed: false,
+        });
+    }
+    let all: Vec<(f64, f64)> = layers
+        .iter()
+        .flat_map(|l| match l {
+            Layer::Line { points, .. } => points.clone(),
+            _ => vec![],
+        })
+        .collect();
+    let (x0, x1) = range(&mut all.iter().map(|p| p.0).chain([0.0, 0.06]));
+    let (y0, y1) = range(&mut all.iter().map(|p| p.1));
+    // The predicted limit σ = s_yy / r̄ against grain diameter on the same ticks (as the paper does).
+    let predicted = (1..=60)
+        .map(|k| {
+            let d = 0.001 * k as f64;
+            (d, p.s_yy_n_per_m / (0.5 * d))
+        })
+        .collect();
+    layers.push(Layer::Line {
+        label: "σ = s_yy / r̄ vs grain diameter [m]".into(),
+        points: predicted,
+        color: palette::REFERENCE,
+        dashed: true,
+    });
+    emit(
+        "fig8",
+        Figure {
+            title: "Fig. 8: stress vs separation for each grain size; predicted yield vs diameter"
+                .into(),
+            x: Axis::linear(
+                "Separation change [m] (and grain diameter [m] for the black line)",
+                x0,
+                x1,
+            ),
+            y: Axis::linear("Normal stress [Pa]", y0, y1),
+            layers,
+            legend: true,
+            size_px: size,
+        },
+    )?;
+    Ok(out)
 }
