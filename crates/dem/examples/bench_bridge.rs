@@ -1,4 +1,4 @@
-//! Benchmark on the LAMMPS granular-bridge scene (/work/shared/bench/lammps/in.bridge.lmp,
+//! Benchmark on the LAMMPS granular-bridge scene (../shared/bench/lammps/in.bridge.lmp,
 //! model A = gran/hooke/history): 5000 spheres from lattice_init.data, two fixed 1 m boulders as
 //! granular walls, the central harmonic pull, periodic box, dt = 2 ms, skin 3 mm.
 //! Usage: cargo run --release -p rubble-dem --example bench_bridge -- [steps] [threads] [data] [out]
@@ -13,10 +13,13 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20000);
     let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let data = args
-        .get(3)
-        .cloned()
-        .unwrap_or_else(|| "/work/shared/bench/lammps/lattice_init.data".into());
+    let data = args.get(3).cloned().unwrap_or_else(|| {
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/bench/lammps/lattice_init.data"
+        )
+        .into()
+    });
     let d = read_lammps_data(std::path::Path::new(&data)).expect("data file");
     let mut b = Bodies::new();
     for a in &d.atoms {

@@ -103,7 +103,10 @@ fn bad_scenes_name_the_key() {
 #[test]
 fn lammps_data_round_trip_and_reference_file() {
     // The benchmark's initial lattice: 5000 atoms, HCP spacing 3.1 cm, diameters in [2, 3] cm.
-    let p = Path::new("/work/shared/bench/lammps/lattice_init.data");
+    // shared/ sits beside the checkout (CI lays it there too).
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/bench/lammps/lattice_init.data");
+    let p = p.as_path();
     if p.exists() {
         let d = read_lammps_data(p).unwrap();
         assert_eq!(d.atoms.len(), 5000);
