@@ -429,9 +429,17 @@ pub fn pull(
             );
         }
         if s.separation_change_m > image_limit {
+            // "Apart" needs the contact path gone too: a bridge stretched to the image limit but
+            // still connected has necked, not broken.
+            let apart = s.separation_change_m > stop_sep && !s.connected;
             break (
-                s.separation_change_m > stop_sep,
-                "separation at the periodic-image limit".to_string(),
+                apart,
+                if apart {
+                    "separation at the periodic-image limit".to_string()
+                } else {
+                    "separation at the periodic-image limit, still connected (NOT apart)"
+                        .to_string()
+                },
             );
         }
         if sim.steps >= max_steps {
