@@ -17,7 +17,9 @@
 //! the Coulomb cap uses the repulsive spring-dashpot part only (`μ |ccel r|`, exactly the LAMMPS
 //! expression), not the net force, so that cohesion neither creates nor removes friction capacity;
 //! a contact held in pure tension by cohesion therefore has (almost) no friction, which is the
-//! conservative choice for strength estimates.
+//! conservative choice for strength estimates. That default is kept bit for bit for every
+//! cohesion model; wrapping a cohesion model in [`Adhesion`] with
+//! [`FrictionCap::AdhesiveNet`] selects the adhesive-contact convention instead (see there).
 
 use glam::DVec3;
 
@@ -153,6 +155,63 @@ pub trait CohesionModel: Copy + Send + Sync + std::fmt::Debug {
     fn force(&self, gap_m: f64, r_eff_m: f64) -> f64;
     /// Whether the model is active at all (lets the compiler drop the code for `NoCohesion`).
     const ACTIVE: bool;
+    /// Which normal force bounds the contact's Coulomb friction. Every plain model keeps the
+    /// LAMMPS `gran/hooke/history` convention ([`FrictionCap::Repulsive`], a compile-time
+    /// constant, so the default pays nothing); [`Adhesion`] makes it a choice.
+    #[inline(always)]
+    fn friction_cap(&self) -> FrictionCap {
+        FrictionCap::Repulsive
+    }
+}
+
+/// Which normal force sets the Coulomb cap μ F_n,crit of a touching contact.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionCap {
+    /// F_n,crit = |ccel·r|: the repulsive spring-dashpot part only, exactly LAMMPS
+    /// `pair gran/hooke/history`. Cohesion neither adds nor removes friction capacity, so a
+    /// contact held in tension by cohesion alone slides freely (a liquid-like neck).
+    #[default]
+    Repulsive,
+    /// F_n,crit = |F_ne + 2 F_pulloff| with F_ne = ccel·r − F_coh the net normal force
+    /// including the adhesion, i.e. |ccel·r + F_coh|: the convention of LAMMPS `pair granular`
+    /// for its adhesive normal models (DMT, JKR; "the critical force ... F_n,crit = |F_ne +
+    /// 2 F_pulloff|", LAMMPS `pair_style granular` documentation, tangential models). It follows
+    /// Thornton & Yin (1991, Powder Technol. 65, 153) and Marshall (2009, J. Comput. Phys. 228,
+    /// 1541): adhesion presses the surfaces together like an external load, so the contact's
+    /// sliding resistance grows with the adhesive load and a contact at zero net force
+    /// (elastic push balancing cohesion) still resists sliding with μ·2F_coh. For this
+    /// constant-in-contact cohesion (the paper's Eq. 1) F_pulloff = F_coh. Damping stays in
+    /// ccel as in the default (the `gran/hooke/history` form), so with F_coh = 0 the two
+    /// conventions give the same bits.
+    AdhesiveNet,
+}
+
+/// A cohesion model together with its friction-cap convention ([`FrictionCap`]): the same
+/// attraction as `model`, and the Coulomb cap chosen by `friction_cap`. With
+/// [`FrictionCap::Repulsive`] it is bit for bit the bare `model`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adhesion<C: CohesionModel> {
+    /// The attraction.
+    pub model: C,
+    /// Which normal force bounds the friction.
+    pub friction_cap: FrictionCap,
+}
+
+impl<C: CohesionModel> CohesionModel for Adhesion<C> {
+    const ACTIVE: bool = C::ACTIVE;
+    #[inline(always)]
+    fn range_m(&self) -> f64 {
+        self.model.range_m()
+    }
+    #[inline(always)]
+    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64 {
+        self.model.force(gap_m, r_eff_m)
+    }
+    #[inline(always)]
+    fn friction_cap(&self) -> FrictionCap {
+        self.friction_cap
+    }
 }
 
 /// No cohesion.
@@ -304,15 +363,15 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
         let ccel = self.normal.kn_n_m * (radsum - r) * rinv - damp;
         let wr = wsum * rinv;
         let vtr = vt + del.cross(wr);
-        let fs = self.tangential.force(
-            &mut state.shear,
-            vtr,
-            del,
-            rsqinv,
-            meff,
-            (ccel * r).abs(),
-            dt,
-        );
+        // Coulomb cap F_n,crit (see `FrictionCap`); the default is a compile-time constant.
+        let fn_crit = if C::ACTIVE && self.cohesion.friction_cap() == FrictionCap::AdhesiveNet {
+            (ccel * r + fcoh).abs()
+        } else {
+            (ccel * r).abs()
+        };
+        let fs = self
+            .tangential
+            .force(&mut state.shear, vtr, del, rsqinv, meff, fn_crit, dt);
         let fn_net = ccel * r - fcoh;
         let f = del * (ccel - fcoh * rinv) + fs;
         let tor = del.cross(fs) * rinv;

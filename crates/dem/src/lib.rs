@@ -26,8 +26,8 @@ pub mod walls;
 
 pub use bodies::{Bodies, Constraint};
 pub use contact::{
-    CohesionModel, ConstantCohesion, ContactKind, ContactLaw, ContactState, LinearHistory,
-    NoCohesion, NoTangential, NormalSpringDashpot, TangentialModel, VanDerWaals,
+    Adhesion, CohesionModel, ConstantCohesion, ContactKind, ContactLaw, ContactState, FrictionCap,
+    LinearHistory, NoCohesion, NoTangential, NormalSpringDashpot, TangentialModel, VanDerWaals,
 };
 pub use error::{DemError, Result};
 pub use gravity::{GravityMode, GravityTerm};
@@ -35,7 +35,7 @@ pub use neighbor::{NeighborList, PeriodicBox};
 pub use sim::{
     step, time_step_info, BodyTerms, ContactCounts, Simulation, TimeStepInfo, Workspace, World,
 };
-pub use terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp};
+pub use terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp, ViscousDamping};
 pub use walls::{Wall, WallShape};
 pub mod io;
 pub mod scene;

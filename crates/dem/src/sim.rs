@@ -13,7 +13,7 @@ use crate::contact::{
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
 use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
-use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp};
+use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp, ViscousDamping};
 use crate::walls::Wall;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -39,6 +39,9 @@ pub struct BodyTerms {
     pub loads: Vec<ExternalLoad>,
     /// Scheduled impulsive spin-ups.
     pub spin_ups: Vec<SpinUp>,
+    /// Preparation-only global viscous damping (None: absent, no cost). Not conservative and
+    /// not physical: use it to reach a packing, never while measuring (see [`ViscousDamping`]).
+    pub damping: Option<ViscousDamping>,
 }
 
 /// Contact counts of the last force evaluation.
@@ -586,6 +589,11 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                 }
                 if has_grav {
                     fb += grav[b] * mass[b];
+                }
+                if let Some(d) = terms.damping {
+                    let (fd, td) = d.force_torque(mass[b], rb, vb.v, vb.wr);
+                    fb += fd;
+                    tb += td;
                 }
                 fblk[l] = fb;
                 tblk[l] = tb;

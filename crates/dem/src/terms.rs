@@ -128,3 +128,34 @@ pub struct SpinUp {
     /// Number of kicks.
     pub count: u32,
 }
+
+/// Global viscous ("background") damping for *preparing* a packing, never for measuring one:
+/// F −= c m v and τ −= c I ω with I = 2/5 m r² (solid sphere), c in 1/s.
+///
+/// Why: without rolling resistance a sphere resting on others can roll with no restoring
+/// torque, so contact damping (which acts only on relative *normal* and *sliding* motion at a
+/// contact) leaves slow rolling modes almost undamped; a granular assembly then takes far
+/// longer to come to rest than any physical time scale of the experiment. Cundall & Strack
+/// (1979, Géotechnique 29, 47) introduced exactly this kind of mass-proportional ("global")
+/// damping — together with Cundall's later non-viscous "local damping" — as a numerical device
+/// to reach static equilibrium in quasi-static DEM; like them we use it only to reach the
+/// state, switch it off, and accept the state only if it stays at rest under the free
+/// dynamics (the experiments' verify window). It damps each body's *absolute* velocity, so it
+/// also slows any free fall: choose c below the inverse time of the motion that must still
+/// happen, and well below the contact frequency so collisions are unchanged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViscousDamping {
+    /// Damping rate c \[1/s\]: a free body's speed decays as e^{−c t}, its kinetic energy as
+    /// e^{−2 c t}.
+    pub rate_per_s: f64,
+}
+
+impl ViscousDamping {
+    /// Force and torque on a body of mass `m`, radius `r`, velocity `v`, and `wr` = ω r.
+    #[inline(always)]
+    pub fn force_torque(&self, m: f64, r: f64, v: DVec3, wr: DVec3) -> (DVec3, DVec3) {
+        let cm = self.rate_per_s * m;
+        // I ω = 2/5 m r² ω = 2/5 m r (ω r).
+        (v * (-cm), wr * (-0.4 * cm * r))
+    }
+}

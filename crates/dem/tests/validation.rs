@@ -680,3 +680,162 @@ fn spin_up_kicks_about_centre_of_mass() {
         );
     }
 }
+
+/// A grain (r = 1 cm, NoRotation) held by Eq. 1 cohesion on a fixed 100 m sphere (so the
+/// contact surface stays flat over the centimetre the grain slides), pressed by an extra normal
+/// load N and pulled tangentially by a ramped force F_t. At rest the spring carries
+/// F_rep = k_n δ = N + F_coh. With `FrictionCap::AdhesiveNet` (LAMMPS `pair granular`
+/// DMT/JKR: |F_ne + 2 F_pulloff|) the cap is μ (F_rep + F_coh); with the default
+/// (`gran/hooke/history`) it is μ F_rep. Below its cap the grain sticks at the shear-spring
+/// stretch F_t/k_t; above it slides with a = (F_t − cap)/m.
+#[test]
+fn cohesive_contact_friction_cap_conventions() {
+    let (kn, gn, mu) = (5.0, 10.0, 0.5);
+    let (r, big) = (0.01, 100.0);
+    let m = sphere_mass(r);
+    let f_coh = 0.036 * r * big / (r + big);
+    let n_load = 0.5 * f_coh;
+    let f_rep = n_load + f_coh;
+    let cap_net = mu * (f_rep + f_coh);
+    let cap_rep = mu * f_rep;
+    let t_load = 1.0;
+    let run = |cap: FrictionCap, f_t: f64| {
+        let law = ContactLaw {
+            normal: NormalSpringDashpot {
+                kn_n_m: kn,
+                gamma_n_per_s: gn,
+            },
+            tangential: LinearHistory {
+                kt_n_m: 2.0 / 7.0 * kn,
+                gamma_t_per_s: 0.5 * gn,
+                mu,
+            },
+            cohesion: Adhesion {
+                model: VanDerWaals {
+                    hamaker_n_m: 0.036,
+                    scale: 1.0,
+                },
+                friction_cap: cap,
+            },
+        };
+        let mut b = Bodies::new();
+        b.push_sphere(DVec3::ZERO, DVec3::ZERO, big, RHO, 0, 0, Constraint::Fixed);
+        let z = big + r - f_rep / kn;
+        b.push_sphere(
+            DVec3::new(0.0, 0.0, z),
+            DVec3::ZERO,
+            r,
+            RHO,
+            0,
+            0,
+            Constraint::NoRotation,
+        );
+        let loads = vec![
+            ExternalLoad {
+                bodies: vec![1],
+                directions: vec![-DVec3::Z],
+                schedule: Schedule::PiecewiseConstant {
+                    times_s: vec![0.0],
+                    values: vec![n_load],
+                },
+                t0_s: 0.0,
+            },
+            ExternalLoad {
+                bodies: vec![1],
+                directions: vec![DVec3::X],
+                schedule: Schedule::PiecewiseConstant {
+                    times_s: (0..100).map(|k| t_load + 0.01 * k as f64).collect(),
+                    values: (1..=100).map(|k| f_t * k as f64 / 100.0).collect(),
+                },
+                t0_s: 0.0,
+            },
+        ];
+        let terms = BodyTerms {
+            loads,
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(b, law, vec![], terms, None, None, 1e-3).unwrap();
+        let dt = sim.dt_s;
+        sim.run((2.0 * t_load / dt) as u64).unwrap();
+        sim
+    };
+    let check = |cap: FrictionCap, cap_n: f64, f_t: f64| {
+        let mut sim = run(cap, f_t);
+        let dt = sim.dt_s;
+        if f_t < cap_n {
+            sim.run((10.0 / dt) as u64).unwrap();
+            // The grain started at x = 0.
+            let dx = sim.bodies.pos[1].x;
+            let stretch = f_t / (2.0 / 7.0 * kn);
+            assert!(
+                ((dx - stretch) / stretch).abs() < 1e-3,
+                "{cap:?} F_t/cap {}: sticking grain at {dx}, spring stretch {stretch}",
+                f_t / cap_n
+            );
+            assert!(sim.bodies.vel[1].x.abs() < 1e-6, "{cap:?}: still moving");
+        } else {
+            sim.run((0.5 / dt) as u64).unwrap();
+            let (v1, t1) = (sim.bodies.vel[1].x, sim.time_s);
+            sim.run((1.0 / dt) as u64).unwrap();
+            let (v2, t2) = (sim.bodies.vel[1].x, sim.time_s);
+            let a = (v2 - v1) / (t2 - t1);
+            let a_exact = (f_t - cap_n) / m;
+            assert!(
+                ((a - a_exact) / a_exact).abs() < 1e-2,
+                "{cap:?} F_t/cap {}: a = {a}, exact {a_exact}",
+                f_t / cap_n
+            );
+        }
+    };
+    // New cap: sticks at 0.8 μ(F_rep + F_coh) (above the old cap), slides at 1.2.
+    check(FrictionCap::AdhesiveNet, cap_net, 0.8 * cap_net);
+    check(FrictionCap::AdhesiveNet, cap_net, 1.2 * cap_net);
+    // Old cap: the same 0.8 μ(F_rep + F_coh) load slides; it sticks only below μ F_rep.
+    assert!(0.8 * cap_net > 1.2 * cap_rep);
+    check(FrictionCap::Repulsive, cap_rep, 0.8 * cap_net);
+    check(FrictionCap::Repulsive, cap_rep, 0.8 * cap_rep);
+}
+
+/// Preparation damping on a free body: v(t) = v0 e^{−c t}, ω(t) = ω0 e^{−c t} (F = −c m v,
+/// τ = −c I ω ⇒ ω̇ = −c ω); absent, the body keeps its velocity exactly. Velocity Verlet
+/// evaluates the force with the half-step velocity of the previous step, so the discrete decay
+/// rate is c (1 + O(c dt)): relative error ≲ c² dt t.
+#[test]
+fn viscous_damping_decays_free_motion_exponentially() {
+    let c = 0.5;
+    let (v0, w0) = (DVec3::new(1e-3, -2e-3, 5e-4), DVec3::new(0.3, 0.0, -0.1));
+    for damped in [true, false] {
+        let mut b = Bodies::new();
+        b.push_sphere(DVec3::ZERO, v0, 0.01, RHO, 0, 0, Constraint::Free);
+        b.omega[0] = w0;
+        let terms = BodyTerms {
+            damping: damped.then_some(ViscousDamping { rate_per_s: c }),
+            ..Default::default()
+        };
+        let dt = 1e-3;
+        let mut sim = Simulation::new(
+            b,
+            law_fric(5.0, 10.0, 0.5),
+            vec![],
+            terms,
+            None,
+            Some(dt),
+            1e-3,
+        )
+        .unwrap();
+        sim.run(4000).unwrap();
+        let decay = if damped { (-c * sim.time_s).exp() } else { 1.0 };
+        let tol = (c * c * dt * sim.time_s).max(1e-12);
+        let (v, w) = (sim.bodies.vel[0], sim.bodies.omega[0]);
+        assert!(
+            (v - v0 * decay).length() < tol * v0.length(),
+            "damped {damped}: v {v} vs {}",
+            v0 * decay
+        );
+        assert!(
+            (w - w0 * decay).length() < tol * w0.length(),
+            "damped {damped}: ω {w} vs {}",
+            w0 * decay
+        );
+    }
+}
