@@ -35,7 +35,7 @@ pub use neighbor::{NeighborList, PeriodicBox};
 pub use sim::{
     step, time_step_info, BodyTerms, ContactCounts, Simulation, TimeStepInfo, Workspace, World,
 };
-pub use terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp, ViscousDamping};
+pub use terms::{CentralHarmonic, ExternalLoad, LocalDamping, Schedule, SpinUp, ViscousDamping};
 pub use walls::{Wall, WallShape};
 pub mod io;
 pub mod scene;

@@ -13,7 +13,7 @@ use crate::contact::{
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
 use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
-use crate::terms::{CentralHarmonic, ExternalLoad, SpinUp, ViscousDamping};
+use crate::terms::{CentralHarmonic, ExternalLoad, LocalDamping, SpinUp, ViscousDamping};
 use crate::walls::Wall;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -42,6 +42,10 @@ pub struct BodyTerms {
     /// Preparation-only global viscous damping (None: absent, no cost). Not conservative and
     /// not physical: use it to reach a packing, never while measuring (see [`ViscousDamping`]).
     pub damping: Option<ViscousDamping>,
+    /// Preparation-only local (Cundall) damping of the net force and torque (None: absent, no
+    /// cost); applied to the complete force in the final kick and stored (so `Bodies::force`
+    /// includes it while it is set), see [`LocalDamping`].
+    pub local_damping: Option<LocalDamping>,
 }
 
 /// Contact counts of the last force evaluation.
@@ -676,7 +680,12 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
 
 /// Cross-block shares, then the second half kick (LAMMPS `fix nve/sphere` final_integrate);
 /// returns true if every updated quantity is finite.
-fn final_integrate(bodies: &mut Bodies, ws: &Workspace, dt: f64) -> bool {
+fn final_integrate(
+    bodies: &mut Bodies,
+    ws: &Workspace,
+    dt: f64,
+    local: Option<LocalDamping>,
+) -> bool {
     let dtf = 0.5 * dt;
     let n = bodies.len();
     let (im, ii, cons, pos) = (
@@ -713,6 +722,7 @@ fn final_integrate(bodies: &mut Bodies, ws: &Workspace, dt: f64) -> bool {
                 cross_out,
                 cross_start,
                 cross,
+                local,
             };
             #[cfg(target_arch = "x86_64")]
             if avx2 {
@@ -806,6 +816,7 @@ struct KickChunk<'a> {
     cross_out: &'a [(DVec3, DVec3)],
     cross_start: &'a [u32],
     cross: &'a [u32],
+    local: Option<LocalDamping>,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -829,6 +840,7 @@ fn kick_chunk(c: KickChunk<'_>, dtf: f64) -> bool {
         cross_out,
         cross_start,
         cross,
+        local,
     } = c;
     let m = v.len();
     let (w, force, torque) = (&mut w[..m], &mut force[..m], &mut torque[..m]);
@@ -843,6 +855,11 @@ fn kick_chunk(c: KickChunk<'_>, dtf: f64) -> bool {
             cross_start,
             cross,
         );
+        if let Some(d) = local {
+            // Stored damped, so the next step's first half kick sees it too (as YADE does).
+            force[i] = d.apply(force[i], v[i]);
+            torque[i] = d.apply(torque[i], w[i]);
+        }
         let f = match cons[i] {
             Constraint::Axis(a) => a * force[i].dot(a),
             _ => force[i],
@@ -929,7 +946,7 @@ pub fn step<T: TangentialModel, C: CohesionModel>(
     }
     block_forces(bodies, world, ws, dt);
     apply_loads(bodies, world.terms, time_s + dt);
-    if !final_integrate(bodies, ws, dt) {
+    if !final_integrate(bodies, ws, dt, world.terms.local_damping) {
         return Err(find_non_finite(bodies, step_index));
     }
     Ok(())

@@ -159,3 +159,42 @@ impl ViscousDamping {
         (v * (-cm), wr * (-0.4 * cm * r))
     }
 }
+
+/// Cundall's non-viscous *local* damping for preparing a packing (Cundall 1987, "Distinct
+/// element models of rock and soil structure"; the default of Itasca PFC and YADE's
+/// `NewtonIntegrator.damping`): each component of the net force and torque on a body is reduced
+/// by α of its magnitude against the body's velocity, F_k −= α |F_k| sgn(v_k),
+/// τ_k −= α |τ_k| sgn(ω_k).
+///
+/// Why (besides [`ViscousDamping`]): it acts on the *unbalanced* force, so it vanishes at
+/// equilibrium and, unlike viscous damping, puts no terminal speed on a slow gravitational
+/// infall (a falling body just feels (1 − α) of its weight); but every oscillation about
+/// equilibrium — the grains' rocking in their pockets, whatever its frequency — loses a fixed
+/// fraction of its energy per half cycle. Not physical: preparation only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalDamping {
+    /// α in \[0, 1) (PFC default 0.7, YADE examples 0.2–0.4).
+    pub fraction: f64,
+}
+
+impl LocalDamping {
+    /// The damped force `f` (or torque) on a body moving with velocity `v` (or spin).
+    #[inline(always)]
+    pub fn apply(&self, f: DVec3, v: DVec3) -> DVec3 {
+        let sgn = |x: f64| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        let a = self.fraction;
+        DVec3::new(
+            f.x - a * f.x.abs() * sgn(v.x),
+            f.y - a * f.y.abs() * sgn(v.y),
+            f.z - a * f.z.abs() * sgn(v.z),
+        )
+    }
+}

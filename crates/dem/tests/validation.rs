@@ -839,3 +839,35 @@ fn viscous_damping_decays_free_motion_exponentially() {
         );
     }
 }
+
+/// Local (Cundall) damping on a body falling from rest in a uniform field: force and velocity
+/// point the same way, so it feels (1 − α) m g and v(t) = (1 − α) g t (velocity Verlet is exact
+/// for a constant force; the first step, from v = 0, is undamped: error ≤ α g dt).
+#[test]
+fn local_damping_scales_a_free_fall() {
+    let (alpha, g, dt) = (0.7, 2.0, 1e-3);
+    let mut b = Bodies::new();
+    b.push_sphere(DVec3::ZERO, DVec3::ZERO, 0.01, RHO, 0, 0, Constraint::Free);
+    let terms = BodyTerms {
+        uniform_g: Some(DVec3::new(0.0, 0.0, -g)),
+        local_damping: Some(LocalDamping { fraction: alpha }),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(
+        b,
+        law_fric(5.0, 10.0, 0.5),
+        vec![],
+        terms,
+        None,
+        Some(dt),
+        1e-3,
+    )
+    .unwrap();
+    sim.run(1000).unwrap();
+    let v_exact = -(1.0 - alpha) * g * sim.time_s;
+    let v = sim.bodies.vel[0];
+    assert!(
+        (v.z - v_exact).abs() <= alpha * g * dt + 1e-12 && v.x == 0.0 && v.y == 0.0,
+        "v {v} vs {v_exact}"
+    );
+}
