@@ -1,7 +1,9 @@
 //! Contact parameters the paper does not state, each justified where it is set.
 
 use crate::error::{invalid, Result};
-use rubble_dem::{ContactLaw, LinearHistory, NormalSpringDashpot, VanDerWaals};
+use rubble_dem::{
+    Adhesion, ContactLaw, FrictionCap, LinearHistory, NormalSpringDashpot, VanDerWaals,
+};
 use serde::{Deserialize, Serialize};
 
 /// Contact-law parameters of the bridge experiments (LAMMPS `gran/hooke/history` convention:
@@ -25,6 +27,13 @@ pub struct ContactParams {
     pub steps_per_contact: f64,
     /// Verlet skin as a fraction of the median grain radius.
     pub skin_over_radius: f64,
+    /// Which normal force bounds a contact's Coulomb friction (`repulsive`: the LAMMPS
+    /// `gran/hooke/history` μ|k_n δ − damping|, so a contact held in tension by cohesion has no
+    /// friction; `adhesive_net`: LAMMPS `pair granular`'s DMT/JKR convention μ|F_ne + 2 F_pulloff|
+    /// = μ|k_n δ − damping + F_coh|, see [`rubble_dem::FrictionCap`]). Absent in a stored file:
+    /// `repulsive` (what such files were computed with).
+    #[serde(default)]
+    pub friction_cap: FrictionCap,
 }
 
 impl ContactParams {
@@ -50,6 +59,12 @@ impl ContactParams {
     /// * `steps_per_contact = 50`: the contact duration of the lightest pair is resolved by 50
     ///   steps (dt ≈ 2.3 ms for 2 cm grains).
     /// * `skin_over_radius = 0.2`: the engine's default Verlet skin; affects speed only.
+    /// * `friction_cap = AdhesiveNet`: the paper's grains are cohesive solids in contact, not a
+    ///   liquid: adhesion presses the surfaces together, so the sliding resistance of a contact
+    ///   grows with the adhesive load (Thornton & Yin 1991; Marshall 2009), which LAMMPS
+    ///   `pair granular` implements for its adhesive (DMT, JKR) models as
+    ///   F_n,crit = |F_ne + 2 F_pulloff|. With the repulsive-only cap a contact held in tension
+    ///   has no friction and the cohesive bridge necks like a liquid instead of breaking.
     pub fn paper_default() -> Self {
         let kn = 5.0;
         let gn = 10.0;
@@ -62,6 +77,7 @@ impl ContactParams {
             hamaker_n_m: 0.036,
             steps_per_contact: 50.0,
             skin_over_radius: 0.2,
+            friction_cap: FrictionCap::AdhesiveNet,
         }
     }
 
@@ -107,8 +123,8 @@ impl ContactParams {
     }
 
     /// The engine's contact law with cohesion A_h × `cs` (`cs = 0`: no cohesion; 0 × F is an
-    /// exact zero, so this is the non-cohesive law bit for bit).
-    pub fn law(&self, cs: f64) -> ContactLaw<LinearHistory, VanDerWaals> {
+    /// exact zero, so with either friction cap this is the non-cohesive law bit for bit).
+    pub fn law(&self, cs: f64) -> ContactLaw<LinearHistory, Adhesion<VanDerWaals>> {
         ContactLaw {
             normal: NormalSpringDashpot {
                 kn_n_m: self.kn_n_m,
@@ -119,9 +135,12 @@ impl ContactParams {
                 gamma_t_per_s: self.gamma_t_per_s,
                 mu: self.mu,
             },
-            cohesion: VanDerWaals {
-                hamaker_n_m: self.hamaker_n_m,
-                scale: cs,
+            cohesion: Adhesion {
+                model: VanDerWaals {
+                    hamaker_n_m: self.hamaker_n_m,
+                    scale: cs,
+                },
+                friction_cap: self.friction_cap,
             },
         }
     }

@@ -360,7 +360,7 @@ pub fn pull(
     let d_max = settled.system.d_max_m;
     let onset_floor = protocol.onset_floor_m.max(elastic_stretch_limit_m(
         settled.system.layers,
-        sim.law.cohesion.hamaker_n_m * sim.law.cohesion.scale,
+        sim.law.cohesion.model.hamaker_n_m * sim.law.cohesion.model.scale,
         0.5 * d_max,
         sim.law.normal.kn_n_m,
     ));
@@ -449,7 +449,7 @@ pub fn pull(
     snaps.push(snapshot(&sim, "final".into(), sim.time_s));
     Ok(PullRecord {
         cs,
-        hamaker_effective_n_m: sim.law.cohesion.hamaker_n_m * sim.law.cohesion.scale,
+        hamaker_effective_n_m: sim.law.cohesion.model.hamaker_n_m * sim.law.cohesion.model.scale,
         protocol: protocol.clone(),
         dt_s: sim.dt_s,
         f0_n: f0,

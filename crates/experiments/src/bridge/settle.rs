@@ -15,6 +15,16 @@
 //! paper only says the boulders move in 1D; the pull releases them to their axis, and its 5 s
 //! hold (plus the first load steps) lets the boulder–grain contacts take up the boulders'
 //! weight (a static compression of ~f_g/(N k_n) ≈ µm).
+//!
+//! **Preparation damping** ([`SettleOptions::damping_per_s`]): the engine has no rolling
+//! resistance, so grains resting on the caps keep rolling and rocking in their pockets; contact
+//! damping acts on normal and sliding motion only and leaves those modes nearly undamped, and
+//! E_r < 1e-6 was not reached in thousands of simulated seconds. Settling therefore applies
+//! global viscous damping F −= c m v, τ −= c I ω to every body (Cundall & Strack 1979: the
+//! mass-proportional damping of quasi-static DEM; [`rubble_dem::ViscousDamping`]). It is a
+//! preparation device only: it is switched **off** for the `verify_s` window (the state counts
+//! as settled only if E_r stays below the threshold under the free dynamics) and is never part
+//! of the pull, which builds its simulation without it.
 use super::params::ContactParams;
 use super::state::{
     build_sim, shear_entries, BridgeSim, SettleReport, SettleSnapshot, SettledState,
@@ -23,7 +33,7 @@ use super::system::{BridgeSystem, BOTTOM, TOP};
 use super::Progress;
 use crate::error::{invalid, Result};
 use glam::DVec3;
-use rubble_dem::{Constraint, ContactKind};
+use rubble_dem::{Constraint, ContactKind, LocalDamping, ViscousDamping};
 use serde::{Deserialize, Serialize};
 
 /// When to stop settling.
@@ -61,12 +71,36 @@ pub struct SettleOptions {
     /// stay fixed to the end and the pull releases them \[s\].
     #[serde(default)]
     pub release_s: f64,
+    /// Preparation-only global viscous damping rate c \[1/s\] (see the module documentation):
+    /// applied while settling, off during the `verify_s` window and during the pull. 0 = none
+    /// (absent in a stored options file: 0).
+    #[serde(default)]
+    pub damping_per_s: f64,
+    /// Preparation-only local (Cundall) damping fraction α in \[0, 1)
+    /// ([`rubble_dem::LocalDamping`]), switched like `damping_per_s`. 0 = none.
+    #[serde(default)]
+    pub local_damping: f64,
     /// Record the positions of all bodies at these settling times \[s\] (Fig. 3: 0, 1000,
     /// 2000 s). A time after the end of settling is not recorded (the state's `pos` is the
     /// final one); radii are [`SettledState::radius`].
     #[serde(default)]
     pub snapshot_times_s: Vec<f64>,
 }
+
+/// Preparation damping rate of both presets, c = 1e-3 /s, chosen from the system's time scales
+/// (never from the results):
+/// * the slowest motion that must still happen is the gravitational collapse of the grain
+///   layer onto the boulders, at the free-fall rate of a body of the grains' density,
+///   ω_g = √(4π G ρ/3) = 9.5e-4 /s (ρ = 3200 kg/m³); c ≈ ω_g damps that collapse about
+///   critically (the fastest approach to rest) instead of over-damping it. Measured on the
+///   end-to-end 120-grain bridge: c = 0.01 /s left the grains creeping at their terminal speed
+///   (E_r = 0.2 after 1500 s, no boulder contact made);
+/// * it is 3e4 × below the contact frequency √(k_n/m_eff) ≈ 27 rad/s of a 2 cm pair and 1e4 ×
+///   below the contact damping γ_n = 10 /s, so collisions and contact forces are unchanged;
+/// * it removes the residual rolling/rocking of grains in their pockets (ω ≈ √(g_b/r) ≈
+///   4–7e-3 rad/s, g_b = 4.5e-7 m/s² on a boulder cap) on the time scale 1/c = 1000 s, which
+///   contact damping alone (normal and sliding motion only) never does.
+pub const DEFAULT_DAMPING_PER_S: f64 = 1e-3;
 
 fn yes() -> bool {
     true
@@ -84,6 +118,8 @@ impl SettleOptions {
             verify_s: 5.0,
             hold_boulders_fixed: true,
             release_s: 0.0,
+            damping_per_s: DEFAULT_DAMPING_PER_S,
+            local_damping: 0.0,
             snapshot_times_s: vec![0.0, 1000.0, 2000.0],
         }
     }
@@ -99,6 +135,8 @@ impl SettleOptions {
             verify_s: 5.0,
             hold_boulders_fixed: true,
             release_s: 0.0,
+            damping_per_s: DEFAULT_DAMPING_PER_S,
+            local_damping: 0.0,
             snapshot_times_s: vec![0.0, 100.0, 200.0],
         }
     }
@@ -123,6 +161,27 @@ impl SettleOptions {
         }
         if !(self.verify_s >= 0.0 && self.verify_s.is_finite()) {
             return Err(invalid("verify_s", self.verify_s, "finite and >= 0 s"));
+        }
+        if !(self.damping_per_s >= 0.0 && self.damping_per_s.is_finite()) {
+            return Err(invalid(
+                "damping_per_s",
+                self.damping_per_s,
+                "finite and >= 0 1/s",
+            ));
+        }
+        if !(self.local_damping >= 0.0 && self.local_damping < 1.0) {
+            return Err(invalid(
+                "local_damping",
+                self.local_damping,
+                "0 <= local_damping < 1",
+            ));
+        }
+        if (self.damping_per_s > 0.0 || self.local_damping > 0.0) && !(self.verify_s > 0.0) {
+            return Err(invalid(
+                "verify_s",
+                self.verify_s,
+                "> 0 s when damping_per_s > 0 (a damped state must be verified undamped)",
+            ));
         }
         if !(self.release_s >= 0.0 && self.release_s.is_finite()) {
             return Err(invalid("release_s", self.release_s, "finite and >= 0 s"));
@@ -196,6 +255,14 @@ pub fn settle(
         }
     }
     let mut sim = build_sim(bodies, system, params, system.cs_settle, None)?;
+    let damping = (options.damping_per_s > 0.0).then_some(ViscousDamping {
+        rate_per_s: options.damping_per_s,
+    });
+    let local = (options.local_damping > 0.0).then_some(LocalDamping {
+        fraction: options.local_damping,
+    });
+    sim.terms.damping = damping;
+    sim.terms.local_damping = local;
     let every = ((options.check_every_s / sim.dt_s).round() as u64).max(1);
     let max_steps = (options.max_time_s / sim.dt_s).ceil() as u64;
     let gravity = sim.terms.gravity.clone().expect("bridge sims have gravity");
@@ -264,8 +331,20 @@ pub fn settle(
             (None, _) if below && verify_steps == 0 => {
                 break (true, "energy ratio below threshold".to_string(), er)
             }
-            (None, _) if below => verifying_until = Some(sim.steps + verify_steps),
-            (Some(_), _) if !below => verifying_until = None,
+            (None, _) if below => {
+                // Free dynamics from here on: the state must hold still without damping.
+                verifying_until = Some(sim.steps + verify_steps);
+                sim.terms.damping = None;
+                sim.terms.local_damping = None;
+            }
+            (Some(_), _) if !below => {
+                verifying_until = None;
+                let local = (options.local_damping > 0.0).then_some(LocalDamping {
+                    fraction: options.local_damping,
+                });
+                sim.terms.damping = damping;
+                sim.terms.local_damping = local;
+            }
             (Some(end), _) if sim.steps >= end => {
                 break (
                     true,
@@ -312,6 +391,7 @@ pub fn settle(
             grain_boulder_contacts: contacts.1,
             coordination: (2 * contacts.0 + contacts.1) as f64 / (b.len() - 2) as f64,
             top_boulder_net_force_n: top_net,
+            damping_per_s: options.damping_per_s,
             history,
         },
     })

@@ -5,13 +5,14 @@ use super::system::{BridgeSystem, BOULDER_GROUP, BOX_M};
 use crate::error::Result;
 use glam::DVec3;
 use rubble_dem::{
-    time_step_info, Bodies, BodyTerms, Constraint, GravityTerm, LinearHistory, PeriodicBox,
-    Simulation, VanDerWaals,
+    time_step_info, Adhesion, Bodies, BodyTerms, Constraint, GravityTerm, LinearHistory,
+    PeriodicBox, Simulation, VanDerWaals,
 };
 use serde::{Deserialize, Serialize};
 
-/// The engine simulation type of every bridge run (cohesion off = `VanDerWaals` with scale 0).
-pub type BridgeSim = Simulation<LinearHistory, VanDerWaals>;
+/// The engine simulation type of every bridge run (cohesion off = `VanDerWaals` with scale 0;
+/// the friction cap is [`ContactParams::friction_cap`]).
+pub type BridgeSim = Simulation<LinearHistory, Adhesion<VanDerWaals>>;
 
 /// Accumulated tangential displacement of one touching pair.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -68,6 +69,10 @@ pub struct SettleReport {
     /// does).
     #[serde(default)]
     pub top_boulder_net_force_n: f64,
+    /// Preparation damping rate used while settling (off during the verify window) \[1/s\];
+    /// 0 = none.
+    #[serde(default)]
+    pub damping_per_s: f64,
     /// (t \[s\], KE \[J\], E_r) at each check.
     pub history: Vec<(f64, f64, f64)>,
 }
