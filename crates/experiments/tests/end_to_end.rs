@@ -4,9 +4,11 @@
 use rubble_experiments::bridge::*;
 
 // Known to fail while issue 4 is open: this 120-grain bridge does not reach E_r < 1e-6 within its
-// guard (grains keep rolling: the engine has no rolling resistance), and the cohesive bridge necks
-// to the periodic-image limit instead of breaking (the Coulomb cap uses only the repulsive normal
-// force, so contacts in tension have no friction). Run it with `cargo test -- --ignored`.
+// guard. With the adhesive friction cap and the preparation damping (c = 1e-3 /s) measured: E_r =
+// 0.12 at 1500 s (c = 0.01 /s: 0.2; local damping 0.3 / 0.7: 7e-3 / 6e-3 with no boulder contact
+// yet): the slow gravitational collapse of the layer from the boulders' mid-plane, not only rolling,
+// sets the time; and this unsettled 5 cm bridge still necks to the periodic-image limit. Run it with
+// `cargo test -- --ignored`.
 #[test]
 #[ignore = "issue 4: settling and necking physics still open (see comment)"]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
