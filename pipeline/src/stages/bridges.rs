@@ -112,9 +112,10 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         let settle_id = format!("settle.{id}");
         let pull_id = format!("pull.{id}");
         let sys = serde_json::to_value(&system)?;
+        // v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
         stages.push(Stage::new(
             settle_id.clone(),
-            1,
+            2,
             format!("§4.1: settle {id} until E_r < threshold"),
             move |c: &Config| json!({"system": sys, "contact": c.profile.bridges.contact, "settle": c.profile.bridges.settle}),
             settle_stage,
@@ -123,7 +124,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         stages.push(
             Stage::new(
                 pull_id.clone(),
-                1,
+                2,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
                 move |c: &Config| json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis}),
                 pull_stage,
