@@ -672,8 +672,10 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
                         name.replace('_', "-"),
                         snap.t_s
                     ),
-                    x: Axis::linear("x [m]", 0.0, 1.5),
-                    y: Axis::linear("z [m]", 0.5, 2.0),
+                    // The whole 2.5 m box height, and an x range of the same length so that the
+                    // square figure has (nearly) equal scales and the boulders stay in the axes.
+                    x: Axis::linear("x [m]", -0.5, 2.0),
+                    y: Axis::linear("z [m]", 0.0, 2.5),
                     layers: vec![Layer::Spheres {
                         label: String::new(),
                         centres: snap.pos.iter().map(|v| (v.x, v.z)).collect(),
