@@ -175,7 +175,7 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     if input.params["bridges_enabled"].as_bool() != Some(true) {
         writeln!(md, "> **Granular-bridge simulations (§4, Figs. 3–8) were not run in this profile** (`bridges.enabled = false` in configs/profiles/{profile}.toml, which says why). Their numbers are not in this report.\n")?;
     } else {
-        writeln!(md, "> Granular-bridge simulations (§4) run in this profile, but their numbers are not yet compared here (issue 4 is open: the settle does not yet reach E_r < 1e-6); see `../bridges/values.json`.\n")?;
+        writeln!(md, "> Granular-bridge simulations (§4) run in this profile, but their numbers are not yet compared here (issue 4 is open: ensembles, the paper-fidelity runs and their rows in expected/paper.toml are still to come); see `../bridges/values.json` and `../fig_bridges/`.\n")?;
     }
     let missing: Vec<&str> = ["population", "fig_population"]
         .into_iter()
