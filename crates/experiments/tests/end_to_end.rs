@@ -8,7 +8,9 @@ use rubble_experiments::bridge::*;
 // 0.12 at 1500 s (c = 0.01 /s: 0.2; local damping 0.3 / 0.7: 7e-3 / 6e-3 with no boulder contact
 // yet): the slow gravitational collapse of the layer from the boulders' mid-plane, not only rolling,
 // sets the time; and this unsettled 5 cm bridge still necks to the periodic-image limit. Run it with
-// `cargo test -- --ignored`.
+// `cargo test -- --ignored`. Re-measured with an 8000 s guard (83 s of test time): still not settled
+// (E_r = 1.3e-5), and the cohesive 5 cm bridge ends at the image limit still connected, like the
+// quick profile's L1 5 cm run; the 2–4 cm quick runs settle and break.
 #[test]
 #[ignore = "issue 4: settling and necking physics still open (see comment)"]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
