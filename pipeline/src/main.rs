@@ -289,14 +289,7 @@ fn real_main() -> Result<ExitCode> {
                     root.join(shared_bench)
                 },
             };
-            let bar = indicatif::ProgressBar::new(0);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{msg:>40} [{bar:30}] {pos}/{len} ({elapsed}, ETA {eta})",
-                )
-                .expect("valid template")
-                .progress_chars("=> "),
-            );
+            let bar = progress_bar(0, "{msg:>40} [{bar:30}] {pos}/{len} ({elapsed}, ETA {eta})");
             let report = run_bench(&opts, &mut |p| {
                 bar.set_length(p.total as u64);
                 bar.set_position(p.done as u64);
@@ -326,16 +319,13 @@ fn real_main() -> Result<ExitCode> {
 }
 
 fn run_scene(file: &Path, threads: usize) -> Result<ExitCode> {
-    use indicatif::{ProgressBar, ProgressStyle};
     let scene = rubble_dem::Scene::from_toml_file(file)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1))
         .build()?;
-    let bar = ProgressBar::new(1000);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:>28} [{bar:30}] {percent:>3}% ({elapsed}, ETA {eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
+    let bar = progress_bar(
+        1000,
+        "{msg:>28} [{bar:30}] {percent:>3}% ({elapsed}, ETA {eta})",
     );
     let t0 = Instant::now();
     let summary = pool.install(|| {
@@ -368,4 +358,15 @@ fn run_scene(file: &Path, threads: usize) -> Result<ExitCode> {
         eprintln!("  wrote {}", f.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A bar in the style the stage bars use (indicatif hides it when stderr is not a terminal).
+fn progress_bar(len: u64, template: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
 }
