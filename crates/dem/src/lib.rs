@@ -19,6 +19,7 @@ pub mod contact;
 pub mod error;
 pub mod gravity;
 pub mod neighbor;
+pub mod pool;
 pub mod rng;
 pub mod sim;
 pub mod terms;
@@ -32,6 +33,7 @@ pub use contact::{
 pub use error::{DemError, Result};
 pub use gravity::{GravityMode, GravityTerm};
 pub use neighbor::{NeighborList, PeriodicBox};
+pub use pool::on_pool_worker;
 pub use sim::{
     step, time_step_info, BodyTerms, ContactCounts, Simulation, TimeStepInfo, Workspace, World,
 };

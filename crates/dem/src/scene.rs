@@ -1159,7 +1159,14 @@ impl Scene {
 
 /// Run a scene: build, then execute its phases, writing the configured outputs. The progress
 /// callback is called about every 1 % of a phase and at each phase end.
-pub fn run_scene(scene: &Scene, observer: &mut dyn FnMut(Progress)) -> Result<RunSummary> {
+pub fn run_scene(scene: &Scene, observer: &mut (dyn FnMut(Progress) + Send)) -> Result<RunSummary> {
+    crate::on_pool_worker(|| run_scene_on_worker(scene, observer))
+}
+
+fn run_scene_on_worker(
+    scene: &Scene,
+    observer: &mut (dyn FnMut(Progress) + Send),
+) -> Result<RunSummary> {
     let bodies = scene.build_bodies()?;
     let c = &scene.contact;
     let normal = NormalSpringDashpot {

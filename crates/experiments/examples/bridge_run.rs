@@ -1,6 +1,7 @@
 //! Settle and pull one bridge system, printing wall times and the summary.
 //!
 //! `cargo run --release -p rubble-experiments --example bridge_run -- D_MIN D_MAX LAYERS QUICK_N [nocoh] [settle_guard_s] [pull_guard_s]`
+//! Environment: HOLD, QUENCH, RELEASE (settle options), REFRESH, THETA (self-gravity mode).
 //! QUICK_N = 0 uses the paper count.
 use rubble_experiments::bridge::*;
 use std::time::Instant;
@@ -32,6 +33,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Ok(v) = std::env::var("RELEASE") {
         so.release_s = v.parse()?;
+    }
+    // REFRESH=k recomputes self-gravity every k steps; THETA=x switches to Barnes–Hut.
+    if let Ok(v) = std::env::var("REFRESH") {
+        sys.gravity.refresh_every = v.parse()?;
+    }
+    if let Ok(v) = std::env::var("THETA") {
+        sys.gravity.mode = rubble_dem::GravityMode::Tree {
+            theta: v.parse()?,
+            leaf_size: 8,
+        };
     }
     so.snapshot_times_s.clear();
     if let Some(g) = sg {

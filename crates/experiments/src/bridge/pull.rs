@@ -334,7 +334,16 @@ pub fn pull(
     settled: &SettledState,
     cs: f64,
     protocol: &PullProtocol,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut (dyn FnMut(Progress) + Send),
+) -> Result<PullRecord> {
+    rubble_dem::on_pool_worker(|| pull_on_worker(settled, cs, protocol, progress))
+}
+
+fn pull_on_worker(
+    settled: &SettledState,
+    cs: f64,
+    protocol: &PullProtocol,
+    progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<PullRecord> {
     protocol.validate()?;
     if !(cs >= 0.0 && cs.is_finite()) {

@@ -245,7 +245,16 @@ pub fn settle(
     system: &BridgeSystem,
     params: &ContactParams,
     options: &SettleOptions,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut (dyn FnMut(Progress) + Send),
+) -> Result<SettledState> {
+    rubble_dem::on_pool_worker(|| settle_on_worker(system, params, options, progress))
+}
+
+fn settle_on_worker(
+    system: &BridgeSystem,
+    params: &ContactParams,
+    options: &SettleOptions,
+    progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<SettledState> {
     options.validate()?;
     let mut bodies = system.build_bodies()?;
