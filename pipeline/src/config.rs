@@ -161,6 +161,10 @@ pub struct BridgesConfig {
     pub control: String,
     pub cohesion_scaling: CohesionScaling,
     pub grain_sweep: Vec<String>,
+    /// The referee's question: the yield stress with k_n scaled and with other μ.
+    pub sensitivity: Sensitivity,
+    /// Reference runs with exact gravity beside the profile's (cheaper) gravity mode.
+    pub gravity_check: GravityCheck,
     pub contact: rubble_experiments::bridge::ContactParams,
     pub gravity: rubble_experiments::bridge::GravitySettings,
     pub settle: rubble_experiments::bridge::SettleOptions,
@@ -173,6 +177,26 @@ pub struct BridgesConfig {
 pub struct CohesionScaling {
     pub system: String,
     pub cs: Vec<f64>,
+}
+
+/// Re-runs of one system with one contact parameter changed (everything else as the profile).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensitivity {
+    pub system: String,
+    /// Multipliers of k_n (k_t is scaled with it, keeping Silbert's k_t = 2/7 k_n).
+    pub kn_factors: Vec<f64>,
+    /// Friction coefficients replacing μ.
+    pub mu: Vec<f64>,
+}
+
+/// The same system and seeds run with `reference` gravity and with the profile's `[bridges.gravity]`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravityCheck {
+    pub system: String,
+    pub seeds: Vec<u64>,
+    pub reference: rubble_experiments::bridge::GravitySettings,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -602,6 +626,8 @@ impl ProfileConfig {
                 .iter()
                 .map(|s| ("bridges.grain_sweep", s.as_str())),
         );
+        names.push(("bridges.sensitivity.system", &b.sensitivity.system));
+        names.push(("bridges.gravity_check.system", &b.gravity_check.system));
         for (key, n) in names {
             if let Err(e) = crate::stages::bridges::parse_system(n) {
                 c.fail(key, format!("{e}"));
@@ -609,6 +635,17 @@ impl ProfileConfig {
         }
         for cs in &b.cohesion_scaling.cs {
             c.positive("bridges.cohesion_scaling.cs", *cs);
+        }
+        c.all_positive("bridges.sensitivity.kn_factors", &b.sensitivity.kn_factors);
+        c.all_positive("bridges.sensitivity.mu", &b.sensitivity.mu);
+        if b.gravity_check.reference.refresh_every == 0 {
+            c.fail(
+                "bridges.gravity_check.reference.refresh_every",
+                "is 0; must be an integer ≥ 1 (steps)".into(),
+            );
+        }
+        if b.seeds.is_empty() {
+            c.fail("bridges.seeds", "is empty; list at least one seed".into());
         }
     }
 }

@@ -10,7 +10,8 @@ use crate::config::{BridgesConfig, Config};
 use crate::dag::{Outputs, Stage, StageInput};
 use anyhow::{bail, Context, Result};
 use rubble_experiments::bridge::{
-    pull, settle, summarize, AnalysisOptions, BridgeSystem, Fidelity, PullRecord, SettledState,
+    pull, settle, summarize, AnalysisOptions, BridgeSystem, ContactParams, Fidelity, PullRecord,
+    SettledState,
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -22,15 +23,64 @@ pub struct Run {
     pub cs: f64,
     pub cohesive: bool,
     pub seed: u64,
+    pub variant: Variant,
+}
+
+/// What a run changes from the profile's settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Variant {
+    /// The profile's contact parameters and gravity.
+    Base,
+    /// k_n (and k_t with it) multiplied by this factor (`.kn<f>`).
+    KnFactor(f64),
+    /// μ replaced by this value (`.mu<μ>`).
+    Mu(f64),
+    /// `[bridges.gravity_check] reference` gravity instead of the profile's (`.gref`).
+    ReferenceGravity,
 }
 
 impl Run {
+    pub fn new(system: &str, cs: f64, cohesive: bool, seed: u64) -> Self {
+        Run {
+            system: system.into(),
+            cs,
+            cohesive,
+            seed,
+            variant: Variant::Base,
+        }
+    }
+
+    pub fn with(mut self, variant: Variant) -> Self {
+        self.variant = variant;
+        self
+    }
+
     pub fn id(&self) -> String {
-        if self.cohesive {
+        let base = if self.cohesive {
             format!("{}.cs{}.s{}", self.system, self.cs, self.seed)
         } else {
             format!("{}.dry.s{}", self.system, self.seed)
+        };
+        match self.variant {
+            Variant::Base => base,
+            Variant::KnFactor(f) => format!("{base}.kn{f}"),
+            Variant::Mu(m) => format!("{base}.mu{m}"),
+            Variant::ReferenceGravity => format!("{base}.gref"),
         }
+    }
+
+    /// The contact parameters this run uses.
+    pub fn contact(&self, b: &BridgesConfig) -> ContactParams {
+        let mut c = b.contact.clone();
+        match self.variant {
+            Variant::KnFactor(f) => {
+                c.kn_n_m *= f;
+                c.kt_n_m *= f;
+            }
+            Variant::Mu(m) => c.mu = m,
+            Variant::Base | Variant::ReferenceGravity => {}
+        }
+        c
     }
 }
 
@@ -52,28 +102,37 @@ pub fn parse_system(name: &str) -> Result<(u32, f64, f64)> {
 /// Every run the profile asks for, each once, in a stable order.
 pub fn runs(b: &BridgesConfig) -> Vec<Run> {
     let mut out: Vec<Run> = vec![];
-    let mut push = |system: &str, cs: f64, cohesive: bool| {
+    let mut push = |r: Run| {
+        if !out.contains(&r) {
+            out.push(r);
+        }
+    };
+    let mut each_seed = |system: &str, cs: f64, cohesive: bool, variant: Variant| {
         for &seed in &b.seeds {
-            let r = Run {
-                system: system.into(),
-                cs,
-                cohesive,
-                seed,
-            };
-            if !out.contains(&r) {
-                out.push(r);
-            }
+            push(Run::new(system, cs, cohesive, seed).with(variant));
         }
     };
     for s in &b.layer_series {
-        push(s, 1.0, true);
+        each_seed(s, 1.0, true, Variant::Base);
     }
-    push(&b.control, 0.0, false);
+    each_seed(&b.control, 0.0, false, Variant::Base);
     for &cs in &b.cohesion_scaling.cs {
-        push(&b.cohesion_scaling.system, cs, true);
+        each_seed(&b.cohesion_scaling.system, cs, true, Variant::Base);
     }
     for s in &b.grain_sweep {
-        push(s, 1.0, true);
+        each_seed(s, 1.0, true, Variant::Base);
+    }
+    let sens = &b.sensitivity;
+    for &f in &sens.kn_factors {
+        each_seed(&sens.system, 1.0, true, Variant::KnFactor(f));
+    }
+    for &m in &sens.mu {
+        each_seed(&sens.system, 1.0, true, Variant::Mu(m));
+    }
+    let g = &b.gravity_check;
+    for &seed in &g.seeds {
+        push(Run::new(&g.system, 1.0, true, seed));
+        push(Run::new(&g.system, 1.0, true, seed).with(Variant::ReferenceGravity));
     }
     out
 }
@@ -82,7 +141,11 @@ fn system_for(b: &BridgesConfig, run: &Run) -> Result<BridgeSystem> {
     let (layers, d_min, d_max) = parse_system(&run.system)?;
     let mut s = BridgeSystem::paper(layers, d_min, d_max, run.cohesive, run.seed)?;
     s.cs_settle = if run.cohesive { run.cs } else { 0.0 };
-    s.gravity = b.gravity;
+    s.gravity = if run.variant == Variant::ReferenceGravity {
+        b.gravity_check.reference
+    } else {
+        b.gravity
+    };
     let fidelity = match b.fidelity.as_str() {
         "paper" => Fidelity::Paper,
         _ => Fidelity::Quick {
@@ -112,12 +175,13 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         let settle_id = format!("settle.{id}");
         let pull_id = format!("pull.{id}");
         let sys = serde_json::to_value(&system)?;
+        let r = run.clone();
         // v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
         stages.push(Stage::new(
             settle_id.clone(),
             2,
             format!("§4.1: settle {id} until E_r < threshold"),
-            move |c: &Config| json!({"system": sys, "contact": c.profile.bridges.contact, "settle": c.profile.bridges.settle}),
+            move |c: &Config| json!({"system": sys, "contact": r.contact(&c.profile.bridges), "settle": c.profile.bridges.settle}),
             settle_stage,
         ));
         let cs = if run.cohesive { run.cs } else { 0.0 };
@@ -145,6 +209,9 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                 "control": c.profile.bridges.control,
                 "cohesion_scaling": c.profile.bridges.cohesion_scaling,
                 "grain_sweep": c.profile.bridges.grain_sweep,
+                "sensitivity": c.profile.bridges.sensitivity,
+                "gravity_check": c.profile.bridges.gravity_check,
+                "gravity": c.profile.bridges.gravity,
                 "seeds": c.profile.bridges.seeds,
                 "fidelity": c.profile.bridges.fidelity,
             }, "hamaker_n_per_m": c.paper.strength.hamaker_n_per_m})
@@ -246,9 +313,22 @@ struct AggBridges {
     control: String,
     cohesion_scaling: crate::config::CohesionScaling,
     grain_sweep: Vec<String>,
+    sensitivity: crate::config::Sensitivity,
+    gravity_check: crate::config::GravityCheck,
+    gravity: rubble_experiments::bridge::GravitySettings,
     seeds: Vec<u64>,
     fidelity: String,
 }
+
+/// The headline quantities the gravity check compares (name in `describe`'s output).
+const GRAVITY_CHECK_QUANTITIES: [&str; 6] = [
+    "yield_stress_pa",
+    "max_tension_n",
+    "onset_delta_f_n",
+    "linear_slope_n_per_m",
+    "tension_fraction_at_yield",
+    "centre_packing_fraction",
+];
 
 /// The pull stage's `values.json` for every seed of (system, cs, cohesive). Read as JSON, not as
 /// `BridgeSummary`: quantities a run could not measure are NaN there and null here.
@@ -259,16 +339,21 @@ fn summaries(
     cohesive: bool,
     seeds: &[u64],
 ) -> Result<Vec<Value>> {
+    variant_summaries(input, system, cs, cohesive, seeds, Variant::Base)
+}
+
+fn variant_summaries(
+    input: &StageInput,
+    system: &str,
+    cs: f64,
+    cohesive: bool,
+    seeds: &[u64],
+    variant: Variant,
+) -> Result<Vec<Value>> {
     seeds
         .iter()
         .map(|&seed| {
-            let id = Run {
-                system: system.into(),
-                cs,
-                cohesive,
-                seed,
-            }
-            .id();
+            let id = Run::new(system, cs, cohesive, seed).with(variant).id();
             input.upstream_json(&format!("pull.{id}"), "values.json")
         })
         .collect()
@@ -362,6 +447,42 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         bail!("profile lists no grain_sweep systems");
     }
     let fitted_s_yy = sxy / sxx;
+
+    // Sensitivity: the same system with k_n scaled or another μ, beside the base runs.
+    let sens = &b.sensitivity;
+    let mut sensitivity = vec![json!({"change": "none", "all": describe(&summaries(input, &sens.system, 1.0, true, &b.seeds)?)})];
+    for (label, v) in sens
+        .kn_factors
+        .iter()
+        .map(|&f| (format!("k_n × {f}"), Variant::KnFactor(f)))
+        .chain(sens.mu.iter().map(|&m| (format!("μ = {m}"), Variant::Mu(m))))
+    {
+        let rows = variant_summaries(input, &sens.system, 1.0, true, &b.seeds, v)?;
+        sensitivity.push(json!({"change": label, "all": describe(&rows)}));
+    }
+
+    // Gravity check: a headline number passes when the profile's gravity moves its seed mean by
+    // less than the reference runs' seed standard deviation (the ensemble spread).
+    let g = &b.gravity_check;
+    let profile_rows = summaries(input, &g.system, 1.0, true, &g.seeds)?;
+    let reference_rows =
+        variant_summaries(input, &g.system, 1.0, true, &g.seeds, Variant::ReferenceGravity)?;
+    let (dp, dr) = (describe(&profile_rows), describe(&reference_rows));
+    let mut checks = vec![];
+    for q in GRAVITY_CHECK_QUANTITIES {
+        let (mp, mr, sd) = (
+            dp[q]["mean"].as_f64(),
+            dr[q]["mean"].as_f64(),
+            dr[q]["sd"].as_f64(),
+        );
+        let shift = mp.zip(mr).map(|(a, b)| a - b);
+        let within = shift.zip(sd).map(|(d, s)| d.abs() < s);
+        checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
+                           "shift": shift, "reference_sd": sd, "within_spread": within}));
+    }
+    let all_within = checks
+        .iter()
+        .all(|c| c["within_spread"].as_bool() == Some(true));
     Ok(json_output(json!({
         "fidelity": b.fidelity,
         "seeds": b.seeds,
@@ -370,6 +491,10 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         "control": control,
         "cohesion_scaling": {"system": b.cohesion_scaling.system, "runs": scaling},
         "grain_sweep": {"systems": sweep, "fitted_s_yy_n_per_m": fitted_s_yy},
+        "sensitivity": {"system": sens.system, "runs": sensitivity},
+        "gravity_check": {"system": g.system, "seeds": g.seeds, "profile_gravity": b.gravity,
+                          "reference_gravity": g.reference, "quantities": checks,
+                          "all_within_spread": all_within},
     })))
 }
 
@@ -383,13 +508,7 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     let id = |system: &str, cs: f64, cohesive: bool| {
         format!(
             "pull.{}",
-            Run {
-                system: system.into(),
-                cs,
-                cohesive,
-                seed
-            }
-            .id()
+            Run::new(system, cs, cohesive, seed).id()
         )
     };
     let mut deps: Vec<String> = vec!["bridges".into()];
@@ -442,13 +561,7 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     let record = |system: &str, cs: f64, cohesive: bool| -> Result<(PullRecord, Value)> {
         let id = format!(
             "pull.{}",
-            Run {
-                system: system.into(),
-                cs,
-                cohesive,
-                seed: p.seed
-            }
-            .id()
+            Run::new(system, cs, cohesive, p.seed).id()
         );
         let rec: PullRecord = serde_json::from_slice(input.upstream_file(&id, "record.json")?)
             .with_context(|| format!("{id}: record.json"))?;
