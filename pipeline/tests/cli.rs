@@ -33,6 +33,16 @@ fn scratch(with_data: bool) -> tempfile::TempDir {
     ] {
         std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
     }
+    for profile in ["paper", "quick"] {
+        let path = dir.path().join(format!("configs/profiles/{profile}.toml"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let off = text.replacen("\nenabled = true\n", "\nenabled = false\n", 1);
+        assert!(
+            off.contains("\nenabled = false\n"),
+            "{profile}.toml: expected a `[bridges] enabled = …` line to switch off"
+        );
+        std::fs::write(&path, off).unwrap();
+    }
     let manifest =
         std::fs::read_to_string(src.join("crates/population/data-manifest.toml")).unwrap();
     let lcdb = src.join("../shared/data/lcdb/lc_summary.csv");

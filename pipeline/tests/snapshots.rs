@@ -1,5 +1,5 @@
-//! insta snapshots of every table and figure data series the analytic and population stages
-//! produce. Floats are rounded to 6 significant figures so that last-bit libm differences do not
+//! insta snapshots of every table and figure data series the analytic, population and quick-profile
+//! bridge stages produce. Floats are rounded to 6 significant figures so that last-bit libm differences do not
 //! flip a snapshot; a real change of a number shows as a diff to review (`cargo insta review`).
 //! Large point clouds (the LCDB selections) are pinned by count, extremes and a digest.
 
@@ -72,8 +72,8 @@ fn stage_values_snapshots() {
             &resolver,
             &RunOptions {
                 profile: "quick",
-                // The analytic side and the population (the report's closure); the bridge
-                // simulations get their own snapshot test with their validated quick profile.
+                // The report's closure: the analytic side, the population and every quick-profile
+                // bridge simulation (about 4 minutes on 2 cores).
                 targets: vec!["report".into()],
                 force: false,
                 jobs: 2,
@@ -125,5 +125,28 @@ fn stage_values_snapshots() {
             "figure_dropped_points",
             read("fig_population", "dropped_points.json")
         );
+        // The quick profile's bridge numbers: the aggregate, and per run how it settled and broke.
+        insta::assert_yaml_snapshot!("bridges", rounded(&read("bridges", "values.json")));
+        let mut runs = serde_json::Map::new();
+        for e in &report.events {
+            let Some(id) = e.stage.strip_prefix("pull.") else {
+                continue;
+            };
+            let settle = read(&format!("settle.{id}"), "values.json");
+            let pull = read(&e.stage, "values.json");
+            runs.insert(
+                id.to_string(),
+                rounded(&json!({
+                    "settled": settle["settled"], "settle_time_s": settle["time_s"],
+                    "settle_steps": settle["steps"], "energy_ratio": settle["energy_ratio"],
+                    "coordination": settle["coordination"],
+                    "apart": pull["apart"], "stop_reason": pull["stop_reason"],
+                    "yield_stress_pa": pull["summary"]["yield_stress_pa"],
+                    "max_tension_n": pull["summary"]["max_tension_n"],
+                    "onset_delta_f_n": pull["summary"]["onset"]["delta_f_n"],
+                })),
+            );
+        }
+        insta::assert_yaml_snapshot!("bridge_runs", Value::Object(runs));
     });
 }

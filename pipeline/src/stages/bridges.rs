@@ -188,7 +188,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         stages.push(
             Stage::new(
                 pull_id.clone(),
-                2,
+                // v3: the settle time beside the pull's numbers (the gravity check compares it).
+                3,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
                 move |c: &Config| json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis}),
                 pull_stage,
@@ -201,7 +202,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
     stages.push(
         Stage::new(
             "bridges",
-            1,
+            // v2: sensitivity, gravity check, pooled correction factors, min/max.
+            2,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
             |c: &Config| {
                 json!({"bridges": {
@@ -272,6 +274,7 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
     let mut out = json_output(json!({
         "settled": state.report.settled,
         "settle_reason": state.report.reason,
+        "settle_time_s": state.report.time_s,
         "n_grains": state.n_grains(),
         "mean_grain_radius_m": state.mean_grain_radius_m(),
         "apart": rec.apart,
@@ -298,7 +301,13 @@ fn mean_sd(xs: &[f64]) -> Value {
     } else {
         f64::NAN
     };
-    json!({"n": xs.len(), "mean": m, "sd": if sd.is_finite() { json!(sd) } else { Value::Null }, "values": xs})
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    json!({"n": xs.len(), "mean": m, "sd": if sd.is_finite() { json!(sd) } else { Value::Null },
+           "min": lo, "max": hi, "values": xs})
 }
 
 #[derive(Deserialize)]
@@ -321,7 +330,8 @@ struct AggBridges {
 }
 
 /// The headline quantities the gravity check compares (name in `describe`'s output).
-const GRAVITY_CHECK_QUANTITIES: [&str; 6] = [
+const GRAVITY_CHECK_QUANTITIES: [&str; 7] = [
+    "settle_time_s",
     "yield_stress_pa",
     "max_tension_n",
     "onset_delta_f_n",
@@ -398,6 +408,15 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
             d.insert(name.into(), stat(rows, ptr));
         }
         d.insert(
+            "settle_time_s".into(),
+            mean_sd(
+                &rows
+                    .iter()
+                    .filter_map(|v| v["settle_time_s"].as_f64())
+                    .collect::<Vec<_>>(),
+            ),
+        );
+        d.insert(
             "all_settled".into(),
             json!(rows.iter().all(|v| v["settled"].as_bool() == Some(true))),
         );
@@ -408,14 +427,23 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         Value::Object(d)
     };
     let mut layers = serde_json::Map::new();
+    let mut pool = vec![];
     for s in &b.layer_series {
-        layers.insert(
-            s.clone(),
-            describe(&summaries(input, s, 1.0, true, &b.seeds)?),
-        );
+        let rows = summaries(input, s, 1.0, true, &b.seeds)?;
+        layers.insert(s.clone(), describe(&rows));
+        pool.extend(rows);
     }
+    // §4.3's correction factors come from "our simulations": every seed of every layer count.
+    let layer_pool = describe(&pool);
+    let ratio = &layer_pool["tension_force_ratio_at_yield"];
+    let inverse = match (ratio["mean"].as_f64(), ratio["sd"].as_f64()) {
+        // First-order propagation: sd(1/x) = sd(x)/x².
+        (Some(m), sd) => json!({"n": ratio["n"], "mean": 1.0 / m, "sd": sd.map(|s| s / (m * m))}),
+        _ => json!({"n": 0}),
+    };
     let control = describe(&summaries(input, &b.control, 0.0, false, &b.seeds)?);
     let mut scaling = vec![];
+    let mut by_cs = serde_json::Map::new();
     for &cs in &b.cohesion_scaling.cs {
         let rows = summaries(input, &b.cohesion_scaling.system, cs, true, &b.seeds)?;
         let y = mean_sd(
@@ -424,6 +452,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
                 .filter_map(|v| v["summary"]["yield_stress_pa"].as_f64().map(|s| s / cs))
                 .collect::<Vec<_>>(),
         );
+        by_cs.insert(format!("{cs}"), y.clone());
         scaling.push(json!({"cs": cs, "yield_stress_over_cs_pa": y, "all": describe(&rows)}));
     }
     // σ_Y = s / r̄: least squares through the origin in x = 1/r̄ over every seed of every system.
@@ -450,12 +479,18 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
 
     // Sensitivity: the same system with k_n scaled or another μ, beside the base runs.
     let sens = &b.sensitivity;
-    let mut sensitivity = vec![json!({"change": "none", "all": describe(&summaries(input, &sens.system, 1.0, true, &b.seeds)?)})];
+    let mut sensitivity = vec![
+        json!({"change": "none", "all": describe(&summaries(input, &sens.system, 1.0, true, &b.seeds)?)}),
+    ];
     for (label, v) in sens
         .kn_factors
         .iter()
         .map(|&f| (format!("k_n × {f}"), Variant::KnFactor(f)))
-        .chain(sens.mu.iter().map(|&m| (format!("μ = {m}"), Variant::Mu(m))))
+        .chain(
+            sens.mu
+                .iter()
+                .map(|&m| (format!("μ = {m}"), Variant::Mu(m))),
+        )
     {
         let rows = variant_summaries(input, &sens.system, 1.0, true, &b.seeds, v)?;
         sensitivity.push(json!({"change": label, "all": describe(&rows)}));
@@ -465,8 +500,14 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     // less than the reference runs' seed standard deviation (the ensemble spread).
     let g = &b.gravity_check;
     let profile_rows = summaries(input, &g.system, 1.0, true, &g.seeds)?;
-    let reference_rows =
-        variant_summaries(input, &g.system, 1.0, true, &g.seeds, Variant::ReferenceGravity)?;
+    let reference_rows = variant_summaries(
+        input,
+        &g.system,
+        1.0,
+        true,
+        &g.seeds,
+        Variant::ReferenceGravity,
+    )?;
     let (dp, dr) = (describe(&profile_rows), describe(&reference_rows));
     let mut checks = vec![];
     for q in GRAVITY_CHECK_QUANTITIES {
@@ -488,8 +529,11 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         "seeds": b.seeds,
         "hamaker_n_per_m": p.hamaker_n_per_m,
         "layers": layers,
+        "layer_pool": layer_pool,
+        "correction": {"tension_force_ratio_inverse": inverse},
         "control": control,
-        "cohesion_scaling": {"system": b.cohesion_scaling.system, "runs": scaling},
+        "cohesion_scaling": {"system": b.cohesion_scaling.system, "runs": scaling,
+                             "yield_over_cs_pa": by_cs},
         "grain_sweep": {"systems": sweep, "fitted_s_yy_n_per_m": fitted_s_yy},
         "sensitivity": {"system": sens.system, "runs": sensitivity},
         "gravity_check": {"system": g.system, "seeds": g.seeds, "profile_gravity": b.gravity,
@@ -506,15 +550,20 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     }
     let seed = *b.seeds.first()?;
     let id = |system: &str, cs: f64, cohesive: bool| {
-        format!(
-            "pull.{}",
-            Run::new(system, cs, cohesive, seed).id()
-        )
+        format!("pull.{}", Run::new(system, cs, cohesive, seed).id())
     };
     let mut deps: Vec<String> = vec!["bridges".into()];
     deps.extend(b.layer_series.iter().map(|s| id(s, 1.0, true)));
     deps.push(id(&b.control, 0.0, false));
     deps.push(id(&b.control, 1.0, true));
+    // Fig. 3 draws the settling snapshots.
+    for cohesive in [true, false] {
+        let cs = if cohesive { 1.0 } else { 0.0 };
+        deps.push(format!(
+            "settle.{}",
+            Run::new(&b.control, cs, cohesive, seed).id()
+        ));
+    }
     deps.extend(
         b.cohesion_scaling
             .cs
@@ -527,7 +576,7 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     Some(
         Stage::new(
             "fig_bridges",
-            1,
+            2,
             "Figs. 3–8: bridge snapshots, Δf–separation, contacts, force chains, C_s scaling, grain sizes",
             move |c: &Config| json!({
                 "figures": c.paper.figures,
@@ -559,15 +608,13 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     let p: P = input.params()?;
     let size = (p.figures.width_px, p.figures.height_px);
     let record = |system: &str, cs: f64, cohesive: bool| -> Result<(PullRecord, Value)> {
-        let id = format!(
-            "pull.{}",
-            Run::new(system, cs, cohesive, p.seed).id()
-        );
+        let id = format!("pull.{}", Run::new(system, cs, cohesive, p.seed).id());
         let rec: PullRecord = serde_json::from_slice(input.upstream_file(&id, "record.json")?)
             .with_context(|| format!("{id}: record.json"))?;
         Ok((rec, input.upstream_json(&id, "values.json")?))
     };
     let mut out = Outputs::new();
+    let mut vtk_files: Vec<(String, Vec<u8>)> = vec![];
     let mut emit = |name: &str, fig: Figure| -> Result<()> {
         out.insert(format!("{name}.png"), render_png(&fig)?);
         out.insert(format!("{name}.svg"), render_svg(&fig)?.into_bytes());
@@ -751,39 +798,68 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         }
     }
 
-    // Fig. 3: side views of the cohesive and non-cohesive L1 bridges at the start and end of the pull.
+    // Fig. 3: side views of the cohesive and non-cohesive L1 bridges while settling (the paper's
+    // t = 0, 1000, 2000 s), once settled, and at the end of the pull; each also as VTK.
     for (name, cohesive) in [("cohesive", true), ("non_cohesive", false)] {
-        let (r, _) = if cohesive {
-            record(&p.control, 1.0, true)?
-        } else {
-            record(&p.control, 0.0, false)?
-        };
-        for label in ["start", "final"] {
-            let Some(snap) = r.snapshots.iter().find(|s| s.label == label) else {
-                continue;
-            };
-            let colors = r
-                .radius
-                .iter()
-                .enumerate()
-                .map(|(i, _)| {
-                    if i < 2 {
-                        palette::GUIDE
-                    } else if cohesive {
-                        palette::TENSION
-                    } else {
-                        palette::NON_COHESIVE
-                    }
-                })
-                .collect();
+        let cs = if cohesive { 1.0 } else { 0.0 };
+        let run_id = Run::new(&p.control, cs, cohesive, p.seed).id();
+        let settle_id = format!("settle.{run_id}");
+        let state = SettledState::from_json(std::str::from_utf8(
+            input.upstream_file(&settle_id, "state.json")?,
+        )?)
+        .with_context(|| format!("{settle_id}: state.json"))?;
+        let (r, _) = record(&p.control, cs, cohesive)?;
+        let mut frames: Vec<(String, String, Vec<_>)> = state
+            .snapshots
+            .iter()
+            .map(|sn| {
+                (
+                    format!("settle_t{:.0}", sn.requested_t_s),
+                    format!("t = {:.0} s of settling", sn.t_s),
+                    sn.pos.clone(),
+                )
+            })
+            .collect();
+        frames.push((
+            "settled".into(),
+            format!("settled, t = {:.0} s", state.report.time_s),
+            state.pos.clone(),
+        ));
+        if let Some(snap) = r.snapshots.iter().find(|s| s.label == "final") {
+            frames.push((
+                "pull_final".into(),
+                format!("end of pull, t = {:.0} s", snap.t_s),
+                snap.pos.clone(),
+            ));
+        }
+        let colors: Vec<_> = (0..state.radius.len())
+            .map(|i| {
+                if i < 2 {
+                    palette::GUIDE
+                } else if cohesive {
+                    palette::TENSION
+                } else {
+                    palette::NON_COHESIVE
+                }
+            })
+            .collect();
+        for (label, when, pos) in frames {
+            let mut vtk = Vec::new();
+            rubble_experiments::bridge::NetworkSnapshot {
+                label: label.clone(),
+                t_s: 0.0,
+                pos: pos.clone(),
+                contacts: vec![],
+            }
+            .write_vtk_to(&mut vtk, &state.radius)?;
+            vtk_files.push((format!("fig3_{name}_{label}.vtk"), vtk));
             emit(
                 &format!("fig3_{name}_{label}"),
                 Figure {
                     title: format!(
-                        "Fig. 3: {} {} bridge, {label} of pull (t = {:.0} s)",
+                        "Fig. 3: {} {} bridge, {when}",
                         p.control,
-                        name.replace('_', "-"),
-                        snap.t_s
+                        name.replace('_', "-")
                     ),
                     // The whole 2.5 m box height, and an x range of the same length so that the
                     // square figure has (nearly) equal scales and the boulders stay in the axes.
@@ -791,9 +867,9 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
                     y: Axis::linear("z [m]", 0.0, 2.5),
                     layers: vec![Layer::Spheres {
                         label: String::new(),
-                        centres: snap.pos.iter().map(|v| (v.x, v.z)).collect(),
-                        radii: r.radius.clone(),
-                        colors,
+                        centres: pos.iter().map(|v| (v.x, v.z)).collect(),
+                        radii: state.radius.clone(),
+                        colors: colors.clone(),
                     }],
                     legend: false,
                     size_px: (size.1, size.1),
@@ -891,5 +967,6 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
             size_px: size,
         },
     )?;
+    out.extend(vtk_files);
     Ok(out)
 }

@@ -30,12 +30,17 @@ fn to_json<T: serde::Serialize>(v: &T) -> Value {
 /// The DAG of the paper, in reading order. The simulation stages depend on the profile (which
 /// runs it lists), so the DAG is built from the config.
 pub fn paper_dag(config: &Config) -> Result<Dag<Config>> {
-    let mut stages = analytic_stages();
+    let mut stages = analytic_stages(config.profile.bridges.enabled);
     stages.extend(bridges::stages(config)?);
     Dag::new(stages)
 }
 
-fn analytic_stages() -> Vec<Stage<Config>> {
+fn analytic_stages(bridges_enabled: bool) -> Vec<Stage<Config>> {
+    // The report shows whatever of these completed; a failed simulation never blocks it.
+    let mut report_optional = vec!["population", "fig_population"];
+    if bridges_enabled {
+        report_optional.extend(["bridges", "fig_bridges"]);
+    }
     vec![
         Stage::new(
             "size_distribution",
@@ -99,7 +104,7 @@ fn analytic_stages() -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            1,
+            2,
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,
@@ -111,7 +116,7 @@ fn analytic_stages() -> Vec<Stage<Config>> {
             "failure",
             "fig_size_distribution",
         ])
-        .optional_deps(&["population", "fig_population"]),
+        .optional_deps(&report_optional),
     ]
 }
 

@@ -1,7 +1,8 @@
 //! The report: every number in `expected/paper.toml` beside the reproduced value, and every figure.
 //!
 //! Tolerances come only from how the paper printed a number (see the rule in
-//! `expected/paper.toml`), never from the value reproduced here.
+//! `expected/paper.toml`) and, for simulated numbers, from the measured seed spread, never from the
+//! value reproduced here.
 
 use crate::config::Config;
 use crate::dag::{Outputs, StageInput};
@@ -76,9 +77,9 @@ impl Expected {
         let tol = match self.kind.as_str() {
             "exact" => 0.5 * ulp,
             "approx" => ulp,
-            "lower_bound" => 0.0,
+            "lower_bound" | "upper_bound" => 0.0,
             k => bail!(
-                "expected `{}`: kind `{k}` is not one of exact, approx, lower_bound",
+                "expected `{}`: kind `{k}` is not one of exact, approx, lower_bound, upper_bound",
                 self.id
             ),
         };
@@ -96,8 +97,13 @@ pub fn load_expected(config: &Config) -> Result<ExpectedFile> {
 pub fn params(config: &Config) -> Value {
     // A broken expected file must fail the report stage (with the message), not the whole DAG.
     match load_expected(config) {
-        Ok(e) => json!({"expected": e, "profile": config.profile_name,
-                        "bridges_enabled": config.profile.bridges.enabled}),
+        Ok(e) => {
+            let b = &config.profile.bridges;
+            json!({"expected": e, "profile": config.profile_name,
+                   "bridges_enabled": b.enabled,
+                   "bridges": {"fidelity": b.fidelity, "seeds": b.seeds,
+                               "quick_grains_per_layer": b.quick_grains_per_layer}})
+        }
         Err(e) => json!({"error": format!("{e:#}")}),
     }
 }
@@ -106,25 +112,45 @@ pub fn params(config: &Config) -> Value {
 pub struct Comparison {
     pub id: String,
     pub paper: f64,
+    /// Printed-precision tolerance plus, for an ensemble, 2 sd √(1 + 1/n).
     pub tolerance: f64,
     pub reproduced: Option<f64>,
+    /// Seed standard deviation and count, for simulated ensembles (in the printed unit).
+    pub sd: Option<f64>,
+    pub n: Option<u64>,
     pub relative_difference: Option<f64>,
     pub status: &'static str,
 }
 
+/// The reproduced value at `e.pointer`: a number, or an ensemble `{n, mean, sd}` (the bridges
+/// stage's statistics). An ensemble widens the printed tolerance by its sampling spread: the
+/// paper's number is one packing, ours a mean of n, so their difference has sd·√(1 + 1/n); two of
+/// those is the ~95 % band. With one seed there is no spread and only the printed tolerance.
 pub fn compare(e: &Expected, values: Option<&Value>) -> Result<Comparison> {
-    let (paper, tolerance) = e.paper_value_and_tolerance()?;
-    let reproduced = values
-        .and_then(|v| v.pointer(&e.pointer))
-        .and_then(Value::as_f64)
-        .map(|x| x * e.scale);
+    let (paper, printed_tol) = e.paper_value_and_tolerance()?;
+    let at = values.and_then(|v| v.pointer(&e.pointer));
+    let (reproduced, sd, n) = match at {
+        Some(Value::Object(o)) => (
+            o.get("mean").and_then(Value::as_f64).map(|x| x * e.scale),
+            o.get("sd")
+                .and_then(Value::as_f64)
+                .map(|x| x * e.scale.abs()),
+            o.get("n").and_then(Value::as_u64),
+        ),
+        Some(v) => (v.as_f64().map(|x| x * e.scale), None, None),
+        None => (None, None, None),
+    };
+    let tolerance = match (sd, n) {
+        (Some(sd), Some(n)) if n > 1 => printed_tol + 2.0 * sd * (1.0 + 1.0 / n as f64).sqrt(),
+        _ => printed_tol,
+    };
     let (rel, status) = match reproduced {
         None => (None, "missing"),
         Some(r) => {
-            let ok = if e.kind == "lower_bound" {
-                r >= paper
-            } else {
-                (r - paper).abs() <= tolerance
+            let ok = match e.kind.as_str() {
+                "lower_bound" => r >= paper,
+                "upper_bound" => r <= paper,
+                _ => (r - paper).abs() <= tolerance,
             };
             (
                 Some((r - paper) / paper.abs().max(f64::MIN_POSITIVE)),
@@ -137,6 +163,8 @@ pub fn compare(e: &Expected, values: Option<&Value>) -> Result<Comparison> {
         paper,
         tolerance,
         reproduced,
+        sd,
+        n,
         relative_difference: rel,
         status,
     })
@@ -155,6 +183,9 @@ fn sig(x: f64) -> String {
     }
 }
 
+/// Stages whose numbers come from simulations (shown as `not run` where the profile skips them).
+const SIMULATION_STAGES: [&str; 1] = ["bridges"];
+
 pub fn report(input: &StageInput) -> Result<Outputs> {
     if let Some(err) = input.params.get("error").and_then(Value::as_str) {
         bail!("{err}");
@@ -172,10 +203,27 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     let mut md = String::new();
     writeln!(md, "# Replication report: Sánchez & Scheeres (2014)\n")?;
     writeln!(md, "Generated by `rubble run` (profile `{profile}`). Analytic stages do not depend on the profile; simulation stages say which profile produced them. Tolerances are set by the paper's printed precision only: half a unit in the last printed digit, a whole unit where the paper says \"~\" or \"about\", and a bound where it says \"over\". `MISMATCH` rows stay visible with their explanation.\n")?;
-    if input.params["bridges_enabled"].as_bool() != Some(true) {
-        writeln!(md, "> **Granular-bridge simulations (§4, Figs. 3–8) were not run in this profile** (`bridges.enabled = false` in configs/profiles/{profile}.toml, which says why). Their numbers are not in this report.\n")?;
+    let bridges_run = input.params["bridges_enabled"].as_bool() == Some(true);
+    let bp = &input.params["bridges"];
+    let sim_source = if bp["fidelity"] == "paper" {
+        format!(
+            "sim: {profile} profile, paper grain counts, {} seed(s)",
+            bp["seeds"].as_array().map_or(0, Vec::len)
+        )
     } else {
-        writeln!(md, "> Granular-bridge simulations (§4) run in this profile, but their numbers are not yet compared here (issue 4 is open: ensembles, the paper-fidelity runs and their rows in expected/paper.toml are still to come); see `../bridges/values.json` and `../fig_bridges/`.\n")?;
+        format!(
+            "sim: {profile} profile, {} grains per layer (reduced), {} seed(s)",
+            bp["quick_grains_per_layer"],
+            bp["seeds"].as_array().map_or(0, Vec::len)
+        )
+    };
+    if !bridges_run {
+        writeln!(md, "> **Granular-bridge simulations (§4, Figs. 3–8) were not run in this profile** (`bridges.enabled = false` in configs/profiles/{profile}.toml, which says why). Their rows show `not run`.\n")?;
+    } else if bp["fidelity"] != "paper" {
+        writeln!(md, "> Granular-bridge numbers here come from the **reduced-fidelity `{profile}` profile** ({}): they exercise every stage and figure, but bridges of this size are not the paper's, so their differences from the paper are not a replication result. `make paper` runs the paper's grain counts.\n", sim_source)?;
+    }
+    if bridges_run && !input.upstream.contains_key("bridges") {
+        writeln!(md, "> **The `bridges` stage did not complete in this run** (see the run's error output): its rows show `missing`.\n")?;
     }
     let missing: Vec<&str> = ["population", "fig_population"]
         .into_iter()
@@ -186,23 +234,39 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     }
     writeln!(
         md,
-        "| id | quantity | where | paper | reproduced | unit | rel. diff | tol. | status |"
+        "| id | quantity | where | paper | reproduced | unit | rel. diff | tol. | source | status |"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
     let mut comparisons = vec![];
     let mut notes = vec![];
-    let (mut pass, mut mismatch, mut absent) = (0, 0, 0);
+    let (mut pass, mut mismatch, mut absent, mut not_run) = (0, 0, 0, 0);
     for e in &file.value {
-        let c = compare(e, values(&e.stage).as_ref())?;
+        let simulated = SIMULATION_STAGES.contains(&e.stage.as_str());
+        let mut c = compare(e, values(&e.stage).as_ref())?;
+        if simulated && !bridges_run {
+            c.status = "not run";
+        }
         match c.status {
             "pass" => pass += 1,
             "MISMATCH" => mismatch += 1,
+            "not run" => not_run += 1,
             _ => absent += 1,
         }
-        let shown_tol = if e.kind == "lower_bound" {
-            "≥".to_string()
+        let shown_tol = match e.kind.as_str() {
+            "lower_bound" => "≥".to_string(),
+            "upper_bound" => "≤".to_string(),
+            _ => format!("±{}", sig(c.tolerance)),
+        };
+        let source = if simulated {
+            sim_source.as_str()
         } else {
-            format!("±{}", sig(c.tolerance))
+            "analytic"
+        };
+        let shown = match (c.reproduced, c.sd, c.n) {
+            (Some(r), Some(sd), Some(n)) => format!("{} ± {} (n = {n})", sig(r), sig(sd)),
+            (Some(r), _, Some(n)) => format!("{} (n = {n})", sig(r)),
+            (Some(r), _, _) => sig(r),
+            _ => "—".into(),
         };
         let status = if c.status == "MISMATCH" && !e.note.is_empty() {
             notes.push(format!("- **{}** ({}): {}", e.id, e.location, e.note));
@@ -212,23 +276,24 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         };
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             e.id,
             e.what,
             e.location,
             e.printed,
-            c.reproduced.map_or("—".into(), sig),
+            shown,
             e.unit,
             c.relative_difference
                 .map_or("—".into(), |r| format!("{:+.2}%", 100.0 * r)),
             shown_tol,
+            source,
             status
         )?;
         comparisons.push(c);
     }
     writeln!(
         md,
-        "\n**{pass} pass, {mismatch} mismatch, {absent} missing** of {} published numbers.\n",
+        "\n**{pass} pass, {mismatch} mismatch, {absent} missing, {not_run} not run** of {} published numbers.\n",
         file.value.len()
     )?;
     if !notes.is_empty() {
@@ -324,6 +389,10 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         )?;
     }
 
+    if let Some(b) = values("bridges") {
+        bridges_section(&mut md, &b, values("strength").as_ref())?;
+    }
+
     writeln!(md, "\n## Figures\n")?;
     writeln!(md, "Fig. 2 overlays Apollo grain-size measurements (Mitchell et al. 1972) that are not available as data: only the ideal curves are drawn.\n")?;
     let figs: [(&str, &str, &str); 5] = [
@@ -363,6 +432,22 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
             )?;
         }
     }
+    if input.upstream.contains_key("fig_bridges") {
+        writeln!(md, "### Figs. 3–8: granular bridges ({sim_source})\n")?;
+        writeln!(md, "VTK files for ParaView (bodies with radii; force networks with `fn_n` and `tension`) are beside the PNGs in `../fig_bridges/` and in each `../pull.*/` folder.\n")?;
+        let mut names: Vec<&String> = input.upstream["fig_bridges"]
+            .keys()
+            .filter(|k| k.ends_with(".png"))
+            .collect();
+        names.sort();
+        for n in names {
+            let stem = n.trim_end_matches(".png");
+            writeln!(
+                md,
+                "![{stem}](../fig_bridges/{n}) [SVG](../fig_bridges/{stem}.svg)\n"
+            )?;
+        }
+    }
     let mut out = Outputs::new();
     out.insert("REPORT.md".into(), md.into_bytes());
     out.insert(
@@ -370,6 +455,230 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         serde_json::to_vec_pretty(&comparisons)?,
     );
     Ok(out)
+}
+
+/// `mean ± sd (n = …)` of a bridges-stage statistic.
+fn ms(v: &Value) -> String {
+    match (v["mean"].as_f64(), v["sd"].as_f64(), v["n"].as_u64()) {
+        (Some(m), Some(sd), Some(n)) => format!("{} ± {} (n = {n})", sig(m), sig(sd)),
+        (Some(m), None, Some(n)) => format!("{} (n = {n})", sig(m)),
+        _ => "—".into(),
+    }
+}
+
+fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Result<()> {
+    writeln!(
+        md,
+        "\n## Granular bridges (§4): the measurements behind the rows above\n"
+    )?;
+    writeln!(md, "E_r = kinetic energy of the grains over its peak during settling (the paper does not define it; configs/profiles and crates/experiments say why). Statistics are mean ± sample sd over seeds (independent packings).\n")?;
+    let mut unsettled = vec![];
+    let mut check = |name: &str, d: &Value| {
+        if d["all_settled"].as_bool() != Some(true) {
+            unsettled.push(format!(
+                "{name} (not every seed reached E_r < threshold within the guard)"
+            ));
+        }
+        if d["all_apart"].as_bool() != Some(true) {
+            unsettled.push(format!(
+                "{name} (not every pull ended with the boulders apart)"
+            ));
+        }
+    };
+    if let Some(l) = b["layers"].as_object() {
+        for (k, d) in l {
+            check(k, d);
+        }
+    }
+    for d in b["grain_sweep"]["systems"].as_array().into_iter().flatten() {
+        check(d["system"].as_str().unwrap_or("?"), &d["all"]);
+    }
+    for d in b["cohesion_scaling"]["runs"]
+        .as_array()
+        .into_iter()
+        .flatten()
+    {
+        check(&format!("C_s = {}", d["cs"]), &d["all"]);
+    }
+    if unsettled.is_empty() {
+        writeln!(md, "Every run settled and every pull ended apart.\n")?;
+    } else {
+        writeln!(
+            md,
+            "**Runs that did not meet the protocol** (their numbers are still shown):\n"
+        )?;
+        for u in unsettled {
+            writeln!(md, "- {u}")?;
+        }
+        writeln!(md)?;
+    }
+
+    writeln!(md, "### Layer series (Figs. 4, 5)\n")?;
+    writeln!(md, "| system | yield stress [Pa] | max Δf while connected [N] | Δf at strain onset [N] | linear slope [N/m] | bridge radius [m] | centre packing | tension fraction at yield |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    let mut rows: Vec<(String, &Value)> = b["layers"]
+        .as_object()
+        .map(|l| l.iter().map(|(k, v)| (k.clone(), v)).collect())
+        .unwrap_or_default();
+    rows.push((
+        format!(
+            "{} non-cohesive",
+            b["control"]["system"].as_str().unwrap_or("control")
+        ),
+        &b["control"],
+    ));
+    for (k, d) in rows {
+        writeln!(
+            md,
+            "| {k} | {} | {} | {} | {} | {} | {} | {} |",
+            ms(&d["yield_stress_pa"]),
+            ms(&d["max_connected_delta_f_n"]),
+            ms(&d["onset_delta_f_n"]),
+            ms(&d["linear_slope_n_per_m"]),
+            ms(&d["bridge_radius_m"]),
+            ms(&d["centre_packing_fraction"]),
+            ms(&d["tension_fraction_at_yield"])
+        )?;
+    }
+    writeln!(md, "\nBridge radius: at the narrowest cross-section, where the areal grain density falls to half its central value; centre packing: grain volume fraction within 0.1 m of the axis in the central slab (crates/experiments/src/bridge/analysis.rs).\n")?;
+
+    writeln!(
+        md,
+        "### Cohesion scaling (Fig. 7, {})\n",
+        b["cohesion_scaling"]["system"].as_str().unwrap_or("?")
+    )?;
+    writeln!(md, "| C_s | yield stress / C_s [Pa] |\n|---|---|")?;
+    for r in b["cohesion_scaling"]["runs"]
+        .as_array()
+        .into_iter()
+        .flatten()
+    {
+        writeln!(
+            md,
+            "| {} | {} |",
+            r["cs"],
+            ms(&r["yield_stress_over_cs_pa"])
+        )?;
+    }
+
+    writeln!(md, "\n### Grain-size sweep (Fig. 8)\n")?;
+    writeln!(md, "| system | mean grain radius [m] | yield stress [Pa] | s = σ_Y r̄, direct [N/m] |\n|---|---|---|---|")?;
+    for r in b["grain_sweep"]["systems"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            r["system"].as_str().unwrap_or("?"),
+            r["mean_grain_radius_m"].as_f64().map_or("—".into(), sig),
+            ms(&r["all"]["yield_stress_pa"]),
+            ms(&r["all"]["s_yy_direct_n_per_m"])
+        )?;
+    }
+    writeln!(md, "\nLeast-squares fit σ_Y = s / r̄ through the origin over every seed: s = **{}** N/m (paper: 1.56e-4).\n", b["grain_sweep"]["fitted_s_yy_n_per_m"].as_f64().map_or("—".into(), sig))?;
+
+    writeln!(
+        md,
+        "### Correction factors at yield (§4.3), pooled over the layer series\n"
+    )?;
+    let pool = &b["layer_pool"];
+    let paper_cone = 3.0 / std::f64::consts::PI * (std::f64::consts::PI / 3.0).sin();
+    writeln!(md, "| factor | measured | paper |\n|---|---|---|")?;
+    writeln!(
+        md,
+        "| fraction of contacts in tension | {} | ~0.6 |",
+        ms(&pool["tension_fraction_at_yield"])
+    )?;
+    writeln!(
+        md,
+        "| mean projection of tensile forces on the pull axis | {} | (3/π) sin(π/3) = {} |",
+        ms(&pool["cone_mean_abs_cos_at_yield"]),
+        sig(paper_cone)
+    )?;
+    writeln!(
+        md,
+        "| mean net tension / (A_h r̄ / 2) | {} | 1/11.25 = {} |",
+        ms(&pool["tension_force_ratio_at_yield"]),
+        sig(1.0 / 11.25)
+    )?;
+    writeln!(
+        md,
+        "| coordination number at yield | {} | 4.5 (assumed in Eq. 4) |",
+        ms(&pool["coordination_at_yield"])
+    )?;
+    writeln!(
+        md,
+        "| s_yy = yield stress × r̄ (direct) [N/m] | {} | 1.56e-4 |",
+        ms(&pool["s_yy_direct_n_per_m"])
+    )?;
+    writeln!(
+        md,
+        "| s_yy = measured factors × ideal law [N/m] | {} | 1.56e-4 |",
+        ms(&pool["s_yy_product_n_per_m"])
+    )?;
+    if let Some(c) = strength
+        .and_then(|s| s.pointer("/correction/corrected_s_n_per_m"))
+        .and_then(Value::as_f64)
+    {
+        writeln!(md, "\nThe paper's own arithmetic: its stated factors × its ideal law give {} N/m, not 1.56e-4; {} / π = {}, so the printed coefficient divides by a circular cross-section π r_b² where Eq. 3 uses r_b². The measured product above uses Eq. 3's r_b² (the stage `strength` shows the same).\n", sig(c), sig(c), sig(c / std::f64::consts::PI))?;
+    }
+
+    let g = &b["gravity_check"];
+    writeln!(md, "### Gravity check (issue 4: a cheaper gravity mode must move the headline numbers by less than the seed spread)\n")?;
+    writeln!(
+        md,
+        "System {}, seeds {}: profile gravity {} vs reference {}.\n",
+        g["system"].as_str().unwrap_or("?"),
+        g["seeds"],
+        g["profile_gravity"],
+        g["reference_gravity"]
+    )?;
+    writeln!(md, "| quantity | profile gravity | reference gravity | shift of the mean | reference sd | within spread |\n|---|---|---|---|---|---|")?;
+    for q in g["quantities"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            q["quantity"].as_str().unwrap_or("?"),
+            ms(&q["profile"]),
+            ms(&q["reference"]),
+            q["shift"].as_f64().map_or("—".into(), sig),
+            q["reference_sd"].as_f64().map_or("—".into(), sig),
+            match q["within_spread"].as_bool() {
+                Some(true) => "yes",
+                Some(false) => "**NO**",
+                None => "—",
+            }
+        )?;
+    }
+    writeln!(
+        md,
+        "\n**All within spread: {}.**\n",
+        if g["all_within_spread"].as_bool() == Some(true) {
+            "yes"
+        } else {
+            "NO — the cheaper gravity mode is not shown to be harmless"
+        }
+    )?;
+
+    writeln!(
+        md,
+        "### Sensitivity to the parameters the paper omits ({})\n",
+        b["sensitivity"]["system"].as_str().unwrap_or("?")
+    )?;
+    writeln!(md, "| change | yield stress [Pa] | max Δf while connected [N] | Δf at onset [N] | slope [N/m] | tension fraction |\n|---|---|---|---|---|---|")?;
+    for r in b["sensitivity"]["runs"].as_array().into_iter().flatten() {
+        let d = &r["all"];
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            r["change"].as_str().unwrap_or("?"),
+            ms(&d["yield_stress_pa"]),
+            ms(&d["max_connected_delta_f_n"]),
+            ms(&d["onset_delta_f_n"]),
+            ms(&d["linear_slope_n_per_m"]),
+            ms(&d["tension_fraction_at_yield"])
+        )?;
+    }
+    writeln!(md)?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -389,6 +698,23 @@ mod tests {
             scale: 1.0,
             note: String::new(),
         }
+    }
+
+    #[test]
+    fn ensembles_widen_the_printed_tolerance_by_their_spread() {
+        let mut x = e("0.012", "exact");
+        x.pointer = "/y".into();
+        let one = json!({"y": {"n": 1, "mean": 0.0128, "sd": null}});
+        let c = compare(&x, Some(&one)).unwrap();
+        assert_eq!((c.status, c.tolerance), ("MISMATCH", 0.0005));
+        let three = json!({"y": {"n": 3, "mean": 0.0128, "sd": 0.0003}});
+        let c = compare(&x, Some(&three)).unwrap();
+        let want = 0.0005 + 2.0 * 0.0003 * (4.0f64 / 3.0).sqrt();
+        assert!((c.tolerance - want).abs() < 1e-15);
+        assert_eq!(c.status, "pass");
+        x.kind = "upper_bound".into();
+        let c = compare(&x, Some(&json!({"y": 0.013}))).unwrap();
+        assert_eq!(c.status, "MISMATCH");
     }
 
     #[test]
