@@ -1,28 +1,24 @@
-//! A tiny bridge (a hundred 5 cm grains, quick fidelity) settles, is pulled and breaks; the
+//! A small bridge (the quick profile's L1 2–3 cm: 60 grains) settles, is pulled and breaks; the
 //! cohesive bridge must carry more load than the same packing without cohesion.
 
 use rubble_experiments::bridge::*;
 
-// Known to fail while issue 4 is open: this 120-grain bridge does not reach E_r < 1e-6 within its
-// guard. With the adhesive friction cap and the preparation damping (c = 1e-3 /s) measured: E_r =
-// 0.12 at 1500 s (c = 0.01 /s: 0.2; local damping 0.3 / 0.7: 7e-3 / 6e-3 with no boulder contact
-// yet): the slow gravitational collapse of the layer from the boulders' mid-plane, not only rolling,
-// sets the time; and this unsettled 5 cm bridge still necks to the periodic-image limit. Run it with
-// `cargo test -- --ignored`. Re-measured with an 8000 s guard (83 s of test time): still not settled
-// (E_r = 1.3e-5), and the cohesive 5 cm bridge ends at the image limit still connected, like the
-// quick profile's L1 5 cm run; the 2–4 cm quick runs settle and break.
+// Formerly ignored: a 120-grain 5 cm bridge did not reach E_r < 1e-6 within 8000 s (its collapse
+// from the boulders' mid-plane is slow) and necked to the periodic-image limit. The quick L1 2–3
+// system settles (6279 s simulated, ~13 s wall on one core since the loop runs on a rayon worker)
+// and breaks, so the test uses it, with the quick profile's gravity refresh and 8000 s guard.
 #[test]
-#[ignore = "issue 4: settling and necking physics still open (see comment)"]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
-    let sys = BridgeSystem::paper(1, 0.05, 0.05, true, 5)
+    let mut sys = BridgeSystem::paper(1, 0.02, 0.03, true, 1)
         .unwrap()
         .with_fidelity(Fidelity::Quick {
-            grains_per_layer: 120,
+            grains_per_layer: 60,
         })
         .unwrap();
+    sys.gravity.refresh_every = 20;
     let p = ContactParams::paper_default();
     let opts = SettleOptions {
-        max_time_s: 1500.0,
+        max_time_s: 8000.0,
         ..SettleOptions::quick()
     };
     let st = settle(&sys, &p, &opts, &mut |_| {}).unwrap();
@@ -33,6 +29,7 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     );
     // The report is honest either way: settled iff the last E_r is below the threshold.
     assert_eq!(r.settled, r.energy_ratio < r.threshold);
+    assert!(r.settled, "the quick L1 2–3 bridge settles within 8000 s");
     // The boulders were held where they were built; the grains settled onto both of them, so
     // a chain of contacts links the boulders when the pull releases them.
     assert!(st.report.boulders_held_fixed);
@@ -65,16 +62,22 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     assert!(sd.max_tension_n < 0.25 * sc.max_tension_n);
     let (oc, od) = (sc.onset.unwrap(), sd.onset.unwrap());
     assert!(oc.delta_f_n > od.delta_f_n + 1e-4, "{oc:?} vs {od:?}");
-    // Dry boulders move as soon as the pull exceeds gravity.
-    assert!(od.delta_f_n < 1e-4);
+    // Dry boulders move as soon as the pull exceeds gravity; the onset is *detected* a few load
+    // steps later, when the 1675 kg boulder under Δf ~ 1e-4 N (a ~ 6e-8 m/s²) has moved the 1e-5 m
+    // threshold (~20 s). So the dry onset is a small fraction of the cohesive one, not zero.
+    assert!(od.delta_f_n < 0.25 * oc.delta_f_n, "{od:?} vs {oc:?}");
     assert!(sc.profile.centre_packing_fraction > 0.0 && sc.profile.radius_m > 0.05);
-    let f = sc.factors.expect("cohesive run has factors");
-    assert!(f.tension_fraction > 0.0 && f.tension_fraction < 1.0);
-    eprintln!(
-        "factors at yield {f:?}; summary {:?} {:?}",
-        sc.linear, sc.profile.radius_m
-    );
-    // Mean |cos| within 60° of the axis lies in [cos 60°, 1] (0 when no contact is in the cone).
-    assert!(f.cone_mean_abs_cos == 0.0 || (0.5..=1.0).contains(&f.cone_mean_abs_cos));
-    assert!((0.0..=1.0).contains(&f.mean_abs_cos));
+    // Factors are taken at yield, the end of the proportional region after onset; this small
+    // bridge has no such region (fewer than 3 load steps after onset stay within 5 % of one line)
+    // and so no factors (the quick L2–L4 bridges have them). Either way the summary must agree.
+    match (&sc.factors, &sc.linear) {
+        (Some(f), Some(_)) => {
+            assert!(f.tension_fraction > 0.0 && f.tension_fraction < 1.0);
+            // Mean |cos| within 60° of the axis lies in [cos 60°, 1] (0: none in the cone).
+            assert!(f.cone_mean_abs_cos == 0.0 || (0.5..=1.0).contains(&f.cone_mean_abs_cos));
+            assert!((0.0..=1.0).contains(&f.mean_abs_cos));
+        }
+        (None, None) => assert!(sc.yield_delta_f_n.is_none()),
+        (f, l) => panic!("factors {f:?} without a linear region {l:?} or the reverse"),
+    }
 }
