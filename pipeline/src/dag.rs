@@ -722,5 +722,15 @@ fn materialise(cache: &Cache, out: &Path, entry: &Entry) -> Result<()> {
         }
         write_atomic(&path, &cache.get_object(hash)?)?;
     }
+    // The folder shows exactly this entry: files an earlier version of the stage wrote (a renamed
+    // figure) would otherwise pass for current results. Removed only after the new files are in.
+    for e in std::fs::read_dir(&dir).with_context(|| format!("listing {}", dir.display()))? {
+        let e = e?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if e.file_type()?.is_file() && !entry.outputs.contains_key(&name) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("removing stale output {}", e.path().display()))?;
+        }
+    }
     Ok(())
 }

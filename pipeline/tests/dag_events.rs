@@ -266,3 +266,42 @@ fn walk(dir: &std::path::Path) -> Vec<PathBuf> {
     }
     v
 }
+
+#[test]
+fn output_folder_holds_exactly_the_current_files() {
+    // The file name follows the config, like a figure renamed in a new stage version.
+    let dag = Dag::new(vec![Stage::new(
+        "fig",
+        1,
+        "named output",
+        |cfg: &Value| cfg["name"].clone(),
+        |i| {
+            let name = i.params.as_str().unwrap().to_string();
+            Ok(Outputs::from([(name, b"x".to_vec())]))
+        },
+    )])
+    .unwrap();
+    let cache_dir = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let cache = Cache::open(cache_dir.path()).unwrap();
+    let mut o = opts(&["fig"]);
+    o.out_dir = Some(out.path());
+    let files = || {
+        let mut v: Vec<String> = std::fs::read_dir(out.path().join("fig"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    dag.run(&json!({"name": "old.png"}), &cache, &NoData, &o)
+        .unwrap();
+    assert_eq!(files(), ["old.png"]);
+    dag.run(&json!({"name": "new.png"}), &cache, &NoData, &o)
+        .unwrap();
+    assert_eq!(files(), ["new.png"], "a stale output survived");
+    // A cached entry is materialised the same way.
+    dag.run(&json!({"name": "old.png"}), &cache, &NoData, &o)
+        .unwrap();
+    assert_eq!(files(), ["old.png"]);
+}
