@@ -514,8 +514,8 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
     }
 
     writeln!(md, "### Layer series (Figs. 4, 5)\n")?;
-    writeln!(md, "| system | yield stress [Pa] | max Δf while connected [N] | Δf at strain onset [N] | linear slope [N/m] | bridge radius [m] | centre packing | tension fraction at yield |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "| system | yield stress [Pa] | max bridge tension [N] | max Δf while connected [N] | Δf at strain onset [N] | linear slope [N/m] | bridge radius [m] | centre packing | tension fraction at yield |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|")?;
     let mut rows: Vec<(String, &Value)> = b["layers"]
         .as_object()
         .map(|l| l.iter().map(|(k, v)| (k.clone(), v)).collect())
@@ -530,8 +530,9 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
     for (k, d) in rows {
         writeln!(
             md,
-            "| {k} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {k} | {} | {} | {} | {} | {} | {} | {} | {} |",
             ms(&d["yield_stress_pa"]),
+            ms(&d["max_tension_n"]),
             ms(&d["max_connected_delta_f_n"]),
             ms(&d["onset_delta_f_n"]),
             ms(&d["linear_slope_n_per_m"]),
@@ -540,7 +541,7 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
             ms(&d["tension_fraction_at_yield"])
         )?;
     }
-    writeln!(md, "\nBridge radius: at the narrowest cross-section, where the areal grain density falls to half its central value; centre packing: grain volume fraction within 0.1 m of the axis in the central slab (crates/experiments/src/bridge/analysis.rs).\n")?;
+    writeln!(md, "\nMax bridge tension: the largest load-step mean of the net tensile force across the bridge's mid-plane (what the bridge transmits). Max Δf while connected: the applied pull minus gravity at the last sample with a contact path between the boulders; after yield the pull keeps growing 10 % per step while a thinning neck still links them, so it exceeds what the bridge carries. Bridge radius: at the narrowest cross-section, where the areal grain density falls to half its central value; centre packing: grain volume fraction within 0.1 m of the axis in the central slab (crates/experiments/src/bridge/analysis.rs).\n")?;
 
     writeln!(
         md,
