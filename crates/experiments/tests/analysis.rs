@@ -151,6 +151,68 @@ fn bridge_profile_of_a_simple_cubic_cylinder() {
     assert!((prof.area_m2 - PI * 0.09).abs() < PI * 0.09 * 0.15);
 }
 
+/// Grains coating the boulders' caps in a thin ring and a wide sheet in the gap: the slabs that
+/// cut the boulders show the ring (small annulus), but the bridge's cross-section is the sheet.
+#[test]
+fn narrowest_cross_section_never_cuts_a_boulder() {
+    let r = 0.01;
+    let (cx, cy, cz) = (0.75, 0.75, 1.25);
+    let (gap, rb) = (0.04, 0.5);
+    let (zb0, zb1) = (cz - 0.5 * gap - rb, cz + 0.5 * gap + rb);
+    let mut pos = Vec::new();
+    // A mid-plane sheet of radius 0.5 m, one grain thick.
+    let s = 2.0 * r;
+    for i in -25..=25 {
+        for j in -25..=25 {
+            let p = DVec3::new(cx + i as f64 * s, cy + j as f64 * s, cz);
+            if ((p.x - cx).powi(2) + (p.y - cy).powi(2)).sqrt() <= 0.5 {
+                pos.push(p);
+            }
+        }
+    }
+    // Rings resting on each cap in the neighbouring slabs' centre planes (where the cap is).
+    for (zb, sign) in [(zb0, 1.0), (zb1, -1.0)] {
+        let z = cz - sign * gap;
+        let rho = (rb * rb - (z - zb).powi(2)).sqrt() + r;
+        for k in 0..120 {
+            let a = k as f64 * std::f64::consts::TAU / 120.0;
+            pos.push(DVec3::new(cx + rho * a.cos(), cy + rho * a.sin(), z));
+        }
+    }
+    // Grains resting on each cap top near the axis reach into the neighbouring slabs' sliver of
+    // free space over the cap, so those slabs get a central density and a measurable (annular,
+    // small) area: the case seen on paper L1 2–3 seed 2.
+    for (zb, sign) in [(zb0, 1.0), (zb1, -1.0)] {
+        for k in 0..8 {
+            let a = k as f64 * std::f64::consts::TAU / 8.0;
+            let rho = 0.05;
+            let z = zb + sign * ((rb * rb - rho * rho).sqrt() + r);
+            pos.push(DVec3::new(cx + rho * a.cos(), cy + rho * a.sin(), z));
+        }
+    }
+    let radius = vec![r; pos.len()];
+    // Slabs as thick as the gap: the mid-plane slab holds no boulder volume.
+    let spec = ProfileSpec {
+        slab_m: gap,
+        annulus_m: s,
+        centre_radius_m: 0.1,
+        slabs_each_side: 1,
+        max_radius_m: 0.75,
+    };
+    let prof = bridge_profile(&pos, &radius, (cx, cy), [(zb0, rb), (zb1, rb)], &spec).unwrap();
+    assert_eq!(
+        prof.narrowest, 1,
+        "the mid-plane slab, not a slab through a cap"
+    );
+    assert!(
+        (prof.radius_m - 0.5).abs() <= 2.0 * s,
+        "radius {}",
+        prof.radius_m
+    );
+    // The slabs through the caps exist and have a smaller (annular) area: they were excluded.
+    assert!(prof.slabs[0].inner_radius_m > 0.0);
+}
+
 #[test]
 fn paper_arithmetic_shows_the_factor_pi() {
     let (ideal, corr, printed) = paper_arithmetic();

@@ -189,7 +189,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             Stage::new(
                 pull_id.clone(),
                 // v3: the settle time beside the pull's numbers (the gravity check compares it).
-                3,
+                // v4: the narrowest cross-section is taken only between the boulders.
+                4,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
                 move |c: &Config| json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis}),
                 pull_stage,

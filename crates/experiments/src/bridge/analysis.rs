@@ -337,7 +337,10 @@ fn boulder_annulus_volume(zc: f64, big_r: f64, rho1: f64, rho2: f64, z1: f64, z2
 /// cylinder of the mid-plane slab. Bridge radius: scanning outward from the reference cylinder
 /// (and the boulder's section), where φ first drops below the slab's φ_centre/2 (the
 /// half-density edge, like a Gibbs dividing surface); narrowest cross-section: the slab of
-/// smallest grain-filled area.
+/// smallest grain-filled area among the slabs whose centre plane lies between the boulders. A
+/// plane that cuts a boulder is not a cross-section of the bridge: there the load also runs
+/// through the boulder, and the annulus of grains coating its cap (measured on paper L1 2–3
+/// seed 2: 0.12 m² against the mid-plane's 0.9 m²) would pass for a neck.
 pub fn bridge_profile(
     grains_pos: &[DVec3],
     grains_radius: &[f64],
@@ -443,9 +446,15 @@ pub fn bridge_profile(
         });
     }
     let narrowest = (0..slabs.len())
+        .filter(|&k| slabs[k].inner_radius_m == 0.0)
         .filter(|&k| slabs[k].area_m2.is_finite() && slabs[k].area_m2 > 0.0)
         .min_by(|&a, &b| slabs[a].area_m2.total_cmp(&slabs[b].area_m2))
-        .ok_or_else(|| analysis("bridge_profile", "no slab with a measurable bridge edge"))?;
+        .ok_or_else(|| {
+            analysis(
+                "bridge_profile",
+                "no slab between the boulders with a measurable bridge edge",
+            )
+        })?;
     let centre = ns as usize;
     Ok(BridgeProfile {
         radius_m: slabs[narrowest].outer_radius_m,
