@@ -135,6 +135,13 @@ fn find_root(explicit: Option<PathBuf>) -> Result<PathBuf> {
 }
 
 fn main() -> ExitCode {
+    // Rust ignores SIGPIPE, so `rubble list | head` would panic on the closed pipe; a CLI should
+    // just stop, as cat or grep do.
+    #[cfg(unix)]
+    // SAFETY: called first thing, before any thread exists; SIG_DFL is always a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     match real_main() {
         Ok(code) => code,
         Err(e) => {

@@ -324,3 +324,21 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
     let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(stderr(&o).contains("nothing to do"));
 }
+
+#[test]
+fn a_closed_pipe_ends_the_listing_quietly() {
+    let root = scratch(true);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rubble"))
+        .arg("--root")
+        .arg(root.path())
+        .args(["list", "--profile", "quick"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Like `rubble list | head -0`: the reader goes away before the listing is written.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
