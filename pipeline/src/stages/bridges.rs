@@ -594,6 +594,17 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     )
 }
 
+/// Every point of the line layers (for the axis ranges).
+fn line_points(layers: &[rubble_figures::Layer]) -> Vec<(f64, f64)> {
+    layers
+        .iter()
+        .flat_map(|l| match l {
+            rubble_figures::Layer::Line { points, .. } => points.clone(),
+            _ => vec![],
+        })
+        .collect()
+}
+
 fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
     #[derive(Deserialize)]
@@ -901,13 +912,7 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
             dashed: false,
         });
     }
-    let all: Vec<(f64, f64)> = layers
-        .iter()
-        .flat_map(|l| match l {
-            Layer::Line { points, .. } => points.clone(),
-            _ => vec![],
-        })
-        .collect();
+    let all = line_points(&layers);
     let (x0, x1) = range(&mut all.iter().map(|p| p.0));
     let (y0, y1) = range(&mut all.iter().map(|p| p.1));
     emit(
@@ -930,13 +935,7 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
             dashed: false,
         });
     }
-    let all: Vec<(f64, f64)> = layers
-        .iter()
-        .flat_map(|l| match l {
-            Layer::Line { points, .. } => points.clone(),
-            _ => vec![],
-        })
-        .collect();
+    let all = line_points(&layers);
     let (x0, x1) = range(&mut all.iter().map(|p| p.0).chain([0.0, 0.06]));
     let (y0, y1) = range(&mut all.iter().map(|p| p.1));
     // The predicted limit σ = s_yy / r̄ against grain diameter on the same ticks (as the paper does).
