@@ -262,12 +262,7 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         } else {
             "analytic"
         };
-        let shown = match (c.reproduced, c.sd, c.n) {
-            (Some(r), Some(sd), Some(n)) => format!("{} ± {} (n = {n})", sig(r), sig(sd)),
-            (Some(r), _, Some(n)) => format!("{} (n = {n})", sig(r)),
-            (Some(r), _, _) => sig(r),
-            _ => "—".into(),
-        };
+        let shown = stat_text(c.reproduced, c.sd, c.n);
         let status = if c.status == "MISMATCH" && !e.note.is_empty() {
             notes.push(format!("- **{}** ({}): {}", e.id, e.location, e.note));
             "MISMATCH (see note)".to_string()
@@ -457,13 +452,19 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-/// `mean ± sd (n = …)` of a bridges-stage statistic.
-fn ms(v: &Value) -> String {
-    match (v["mean"].as_f64(), v["sd"].as_f64(), v["n"].as_u64()) {
+/// `mean ± sd (n = …)`, `mean (n = …)` without a spread, the bare value outside an ensemble.
+fn stat_text(mean: Option<f64>, sd: Option<f64>, n: Option<u64>) -> String {
+    match (mean, sd, n) {
         (Some(m), Some(sd), Some(n)) => format!("{} ± {} (n = {n})", sig(m), sig(sd)),
         (Some(m), None, Some(n)) => format!("{} (n = {n})", sig(m)),
-        _ => "—".into(),
+        (Some(m), _, None) => sig(m),
+        (None, ..) => "—".into(),
     }
+}
+
+/// [`stat_text`] of a bridges-stage statistic `{n, mean, sd}`.
+fn ms(v: &Value) -> String {
+    stat_text(v["mean"].as_f64(), v["sd"].as_f64(), v["n"].as_u64())
 }
 
 fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Result<()> {
