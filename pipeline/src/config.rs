@@ -165,6 +165,9 @@ pub struct BridgesConfig {
     pub sensitivity: Sensitivity,
     /// Reference runs with exact gravity beside the profile's (cheaper) gravity mode.
     pub gravity_check: GravityCheck,
+    /// The paper's unstated preparation: the same system and seeds pulled cohesive from the
+    /// non-cohesive control's settled packing, beside those settled cohesive.
+    pub preparation_check: PreparationCheck,
     pub contact: rubble_experiments::bridge::ContactParams,
     pub gravity: rubble_experiments::bridge::GravitySettings,
     pub settle: rubble_experiments::bridge::SettleOptions,
@@ -197,6 +200,15 @@ pub struct GravityCheck {
     pub system: String,
     pub seeds: Vec<u64>,
     pub reference: rubble_experiments::bridge::GravitySettings,
+}
+
+/// Runs of `system` settled without cohesion and pulled with C_s = 1 (`.drysettle`), compared
+/// with the same seeds settled cohesive.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PreparationCheck {
+    pub system: String,
+    pub seeds: Vec<u64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -628,6 +640,10 @@ impl ProfileConfig {
         );
         names.push(("bridges.sensitivity.system", &b.sensitivity.system));
         names.push(("bridges.gravity_check.system", &b.gravity_check.system));
+        names.push((
+            "bridges.preparation_check.system",
+            &b.preparation_check.system,
+        ));
         for (key, n) in names {
             if let Err(e) = crate::stages::bridges::parse_system(n) {
                 c.fail(key, format!("{e}"));

@@ -38,9 +38,9 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     let coh = pull(&st, 1.0, &proto, &mut |_| {}).unwrap();
     let s0 = coh.samples[0];
     assert!(s0.connected, "{s0:?}");
-    let mut control = st.clone();
-    control.system.cohesive = false;
-    let dry = pull(&control, 1.0, &proto, &mut |_| {}).unwrap();
+    // The same packing pulled without cohesion (C_s = 0).
+    let control = st.clone();
+    let dry = pull(&control, 0.0, &proto, &mut |_| {}).unwrap();
     assert_eq!(dry.hamaker_effective_n_m, 0.0);
     for rec in [&coh, &dry] {
         assert!(rec.apart, "{}", rec.stop_reason);

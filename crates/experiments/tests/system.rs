@@ -224,3 +224,18 @@ fn held_boulders_stay_put_and_snapshots_are_taken_at_the_requested_times() {
     let e = settle(&tiny(), &ContactParams::paper_default(), &bad, &mut |_| {}).unwrap_err();
     assert!(e.to_string().contains("snapshot_times_s"), "{e}");
 }
+
+/// The pull's C_s decides its cohesion, whatever the packing settled with: a packing settled
+/// without cohesion can be pulled cohesive (the preparation check) and vice versa.
+#[test]
+fn the_pull_cohesion_is_the_pulls_cs_not_the_settled_flag() {
+    let mut dry_settled = short_settle();
+    dry_settled.system.cohesive = false;
+    let mut pr = PullProtocol::quick();
+    pr.max_time_s = 1.0;
+    let coh = pull(&dry_settled, 1.0, &pr, &mut |_| {}).unwrap();
+    let ah = ContactParams::paper_default().hamaker_n_m;
+    assert_eq!(coh.hamaker_effective_n_m, ah);
+    let dry = pull(&short_settle(), 0.0, &pr, &mut |_| {}).unwrap();
+    assert_eq!(dry.hamaker_effective_n_m, 0.0);
+}

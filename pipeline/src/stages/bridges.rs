@@ -37,6 +37,9 @@ pub enum Variant {
     Mu(f64),
     /// `[bridges.gravity_check] reference` gravity instead of the profile's (`.gref`).
     ReferenceGravity,
+    /// `[bridges.preparation_check]`: pulled cohesive from the non-cohesive control's settled
+    /// packing (`.drysettle`), so it has no settle stage of its own.
+    DrySettle,
 }
 
 impl Run {
@@ -66,6 +69,15 @@ impl Run {
             Variant::KnFactor(f) => format!("{base}.kn{f}"),
             Variant::Mu(m) => format!("{base}.mu{m}"),
             Variant::ReferenceGravity => format!("{base}.gref"),
+            Variant::DrySettle => format!("{base}.drysettle"),
+        }
+    }
+
+    /// The run whose settle stage this run's pull starts from (itself, but for `DrySettle`).
+    pub fn settled_as(&self) -> Run {
+        match self.variant {
+            Variant::DrySettle => Run::new(&self.system, 0.0, false, self.seed),
+            _ => self.clone(),
         }
     }
 
@@ -78,7 +90,7 @@ impl Run {
                 c.kt_n_m *= f;
             }
             Variant::Mu(m) => c.mu = m,
-            Variant::Base | Variant::ReferenceGravity => {}
+            Variant::Base | Variant::ReferenceGravity | Variant::DrySettle => {}
         }
         c
     }
@@ -134,6 +146,11 @@ pub fn runs(b: &BridgesConfig) -> Vec<Run> {
         push(Run::new(&g.system, 1.0, true, seed));
         push(Run::new(&g.system, 1.0, true, seed).with(Variant::ReferenceGravity));
     }
+    let p = &b.preparation_check;
+    for &seed in &p.seeds {
+        push(Run::new(&p.system, 1.0, true, seed));
+        push(Run::new(&p.system, 1.0, true, seed).with(Variant::DrySettle));
+    }
     out
 }
 
@@ -163,27 +180,31 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         return Ok(stages);
     }
     let mut pulls = vec![];
+    let mut settles = std::collections::BTreeSet::new();
     for run in runs(b) {
-        let system = system_for(b, &run).with_context(|| {
-            format!(
-                "{}: [bridges] run {}",
-                config.profile_path.display(),
-                run.id()
-            )
-        })?;
         let id = run.id();
-        let settle_id = format!("settle.{id}");
+        let settled = run.settled_as();
+        let settle_id = format!("settle.{}", settled.id());
         let pull_id = format!("pull.{id}");
-        let sys = serde_json::to_value(&system)?;
-        let r = run.clone();
-        // v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
-        stages.push(Stage::new(
-            settle_id.clone(),
-            2,
-            format!("§4.1: settle {id} until E_r < threshold"),
-            move |c: &Config| json!({"system": sys, "contact": r.contact(&c.profile.bridges), "settle": c.profile.bridges.settle}),
-            settle_stage,
-        ));
+        if settles.insert(settle_id.clone()) {
+            let system = system_for(b, &settled).with_context(|| {
+                format!(
+                    "{}: [bridges] run {}",
+                    config.profile_path.display(),
+                    settled.id()
+                )
+            })?;
+            let sys = serde_json::to_value(&system)?;
+            let sid = settled.id();
+            // v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
+            stages.push(Stage::new(
+                settle_id.clone(),
+                2,
+                format!("§4.1: settle {sid} until E_r < threshold"),
+                move |c: &Config| json!({"system": sys, "contact": settled.contact(&c.profile.bridges), "settle": c.profile.bridges.settle}),
+                settle_stage,
+            ));
+        }
         let cs = if run.cohesive { run.cs } else { 0.0 };
         stages.push(
             Stage::new(
@@ -204,7 +225,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         Stage::new(
             "bridges",
             // v2: sensitivity, gravity check, pooled correction factors, min/max.
-            2,
+            // v3: preparation check.
+            3,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
             |c: &Config| {
                 json!({"bridges": {
@@ -214,6 +236,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                 "grain_sweep": c.profile.bridges.grain_sweep,
                 "sensitivity": c.profile.bridges.sensitivity,
                 "gravity_check": c.profile.bridges.gravity_check,
+                "preparation_check": c.profile.bridges.preparation_check,
                 "gravity": c.profile.bridges.gravity,
                 "seeds": c.profile.bridges.seeds,
                 "fidelity": c.profile.bridges.fidelity,
@@ -325,6 +348,7 @@ struct AggBridges {
     grain_sweep: Vec<String>,
     sensitivity: crate::config::Sensitivity,
     gravity_check: crate::config::GravityCheck,
+    preparation_check: crate::config::PreparationCheck,
     gravity: rubble_experiments::bridge::GravitySettings,
     seeds: Vec<u64>,
     fidelity: String,
@@ -525,6 +549,14 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     let all_within = checks
         .iter()
         .all(|c| c["within_spread"].as_bool() == Some(true));
+    // Preparation check: the same seeds settled cohesive (base) and settled dry, both pulled at C_s = 1.
+    let pc = &b.preparation_check;
+    let preparation = json!({
+        "system": pc.system,
+        "seeds": pc.seeds,
+        "settled_cohesive": describe(&summaries(input, &pc.system, 1.0, true, &pc.seeds)?),
+        "settled_dry": describe(&variant_summaries(input, &pc.system, 1.0, true, &pc.seeds, Variant::DrySettle)?),
+    });
     Ok(json_output(json!({
         "fidelity": b.fidelity,
         "seeds": b.seeds,
@@ -540,6 +572,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         "gravity_check": {"system": g.system, "seeds": g.seeds, "profile_gravity": b.gravity,
                           "reference_gravity": g.reference, "quantities": checks,
                           "all_within_spread": all_within},
+        "preparation_check": preparation,
     })))
 }
 
@@ -969,4 +1002,63 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     )?;
     out.extend(vtk_files);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stages_of(profile: &str) -> Vec<Stage<Config>> {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let config = Config::load(&root, profile).expect("the shipped profile loads");
+        stages(&config).unwrap()
+    }
+
+    /// A dry-settled run starts from the non-cohesive control's own settle stage: one settling
+    /// per packing, and the preparation check compares two pulls of one packing.
+    #[test]
+    fn a_dry_settled_pull_starts_from_the_controls_settle_stage() {
+        for profile in ["quick", "paper"] {
+            let st = stages_of(profile);
+            let dry_pulls: Vec<_> = st.iter().filter(|s| s.id.ends_with(".drysettle")).collect();
+            assert!(
+                !dry_pulls.is_empty(),
+                "{profile}: no preparation-check runs"
+            );
+            for p in dry_pulls {
+                assert!(p.id.starts_with("pull."), "{}", p.id);
+                let seed = p.id.rsplit('.').nth(1).unwrap(); // "s1"
+                assert_eq!(p.deps, [format!("settle.L1_2-3.dry.{seed}")], "{}", p.id);
+            }
+            let mut ids: Vec<_> = st.iter().map(|s| s.id.as_str()).collect();
+            let n = ids.len();
+            ids.sort();
+            ids.dedup();
+            assert_eq!(ids.len(), n, "{profile}: a stage id is declared twice");
+            for s in &st {
+                if s.id.starts_with("pull.") {
+                    assert!(
+                        st.iter().any(|t| t.id == s.deps[0]),
+                        "{} lacks {}",
+                        s.id,
+                        s.deps[0]
+                    );
+                }
+            }
+        }
+    }
+
+    /// The pull's C_s, not the settled packing's flag, decides the cohesion of a pull.
+    #[test]
+    fn the_pull_stage_carries_the_runs_cs() {
+        let st = stages_of("quick");
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let config = Config::load(&root, "quick").unwrap();
+        let cs = |id: &str| {
+            let s = st.iter().find(|s| s.id == id).unwrap();
+            (s.params)(&config)["cs"].as_f64().unwrap()
+        };
+        assert_eq!(cs("pull.L1_2-3.cs1.s1.drysettle"), 1.0);
+        assert_eq!(cs("pull.L1_2-3.dry.s1"), 0.0);
+    }
 }

@@ -660,6 +660,60 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         }
     )?;
 
+    let p = &b["preparation_check"];
+    writeln!(
+        md,
+        "### Preparation check (the paper does not say whether the grains settled cohesive)\n"
+    )?;
+    writeln!(
+        md,
+        "System {}, seeds {}, both pulled with C_s = 1: settled with cohesion (the base runs) vs settled without it and cohesion switched on at the start of the pull (`.drysettle`, the non-cohesive control's packings). The paper's radius for L1 2–3 is 0.30 m, its centre packing 0.55–0.60, its yield stress 0.012 Pa.\n",
+        p["system"].as_str().unwrap_or("?"),
+        p["seeds"]
+    )?;
+    writeln!(
+        md,
+        "| quantity | settled cohesive | settled dry |\n|---|---|---|"
+    )?;
+    for (label, q) in [
+        ("bridge radius [m]", "bridge_radius_m"),
+        ("centre packing fraction", "centre_packing_fraction"),
+        ("yield stress [Pa]", "yield_stress_pa"),
+        (
+            "max tension over the narrowest section [N]",
+            "max_tension_n",
+        ),
+        ("Δf at onset [N]", "onset_delta_f_n"),
+        ("linear slope [N/m]", "linear_slope_n_per_m"),
+        ("tension fraction at yield", "tension_fraction_at_yield"),
+        (
+            "mean net tension / (A_h r̄ / 2)",
+            "tension_force_ratio_at_yield",
+        ),
+        ("s_yy direct [N/m]", "s_yy_direct_n_per_m"),
+        ("max Δf while connected [N]", "max_connected_delta_f_n"),
+    ] {
+        writeln!(
+            md,
+            "| {label} | {} | {} |",
+            ms(&p["settled_cohesive"][q]),
+            ms(&p["settled_dry"][q])
+        )?;
+    }
+    let apart = |d: &Value| {
+        match d["all_apart"].as_bool() {
+        Some(true) => "yes",
+        Some(false) => "**no**: at least one was still connected when the top boulder reached the box's periodic-image limit, so its max tension is a lower bound on its strength",
+        None => "—",
+    }
+    };
+    writeln!(
+        md,
+        "| every run broke apart | {} | {} |\n",
+        apart(&p["settled_cohesive"]),
+        apart(&p["settled_dry"])
+    )?;
+
     writeln!(
         md,
         "### Sensitivity to the parameters the paper omits ({})\n",

@@ -325,7 +325,8 @@ fn snapshot(sim: &BridgeSim, label: String, t_s: f64) -> NetworkSnapshot {
     }
 }
 
-/// Pull a settled bridge apart with cohesion A_h × `cs` (ignored for a non-cohesive system).
+/// Pull a settled bridge apart with cohesion A_h × `cs` (0: the non-cohesive control), whatever
+/// cohesion the packing was settled with.
 ///
 /// Ends when the boulders are clearly apart (see [`PullProtocol::stop_separation_diameters`]),
 /// when the upper boulder would come within 2 d_max of the lower one's periodic image (reported),

@@ -263,7 +263,7 @@ fn settle_on_worker(
             bodies.set_constraint(k, Constraint::Fixed);
         }
     }
-    let mut sim = build_sim(bodies, system, params, system.cs_settle, None)?;
+    let mut sim = build_sim(bodies, system, params, system.settle_cs(), None)?;
     let damping = (options.damping_per_s > 0.0).then_some(ViscousDamping {
         rate_per_s: options.damping_per_s,
     });

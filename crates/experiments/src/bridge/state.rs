@@ -167,7 +167,8 @@ pub(crate) fn bodies_from_arrays(
 }
 
 /// Build the engine simulation: exact (or configured) self-gravity among all bodies, contacts
-/// periodic in the paper's box, cohesion A_h × `cs`. `dt_s = None`: t_c/steps_per_contact.
+/// periodic in the paper's box, cohesion A_h × `cs` (0: none). `dt_s = None`: t_c/steps_per_contact.
+/// The caller chooses `cs`: a packing settled dry may be pulled cohesive (the preparation check).
 pub(crate) fn build_sim(
     bodies: Bodies,
     system: &BridgeSystem,
@@ -176,7 +177,7 @@ pub(crate) fn build_sim(
     dt_s: Option<f64>,
 ) -> Result<BridgeSim> {
     params.validate()?;
-    let law = params.law(if system.cohesive { cs } else { 0.0 });
+    let law = params.law(cs);
     let mut gravity = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, system.gravity.mode);
     gravity.refresh_every = system.gravity.refresh_every;
     gravity.validate()?;

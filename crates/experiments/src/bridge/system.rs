@@ -83,9 +83,10 @@ pub struct BridgeSystem {
     pub d_min_m: f64,
     /// Largest grain diameter \[m\] (= d_min: monodisperse; else pdf ∝ 1/d).
     pub d_max_m: f64,
-    /// Eq. 1 cohesion on (false = the non-cohesive control).
+    /// Eq. 1 cohesion on while settling (false: the non-cohesive control, or a packing
+    /// prepared dry and pulled cohesive). The pull chooses its own C_s, whatever this says.
     pub cohesive: bool,
-    /// C_s used while settling (the pull chooses its own).
+    /// C_s used while settling when `cohesive`.
     pub cs_settle: f64,
     /// Seed of the SplitMix64 stream for radii and velocities.
     pub seed: u64,
@@ -153,6 +154,15 @@ impl BridgeSystem {
         }
         self.validate()?;
         Ok(self)
+    }
+
+    /// The C_s that acts while settling: `cs_settle` when cohesive, else 0.
+    pub fn settle_cs(&self) -> f64 {
+        if self.cohesive {
+            self.cs_settle
+        } else {
+            0.0
+        }
     }
 
     /// Number of grains.
