@@ -619,7 +619,12 @@ impl<C: Sync> Dag<C> {
             match cache.load_entry(&inputs) {
                 EntryState::Valid(e) => {
                     known.insert(id.clone(), Some(e.outputs.clone()));
-                    out.push((id, Freshness::Fresh));
+                    out.push((
+                        id,
+                        Freshness::Fresh {
+                            ran_for_s: e.elapsed_s,
+                        },
+                    ));
                 }
                 state => {
                     let mut reasons = match cache.last_inputs(profile, &id) {
@@ -642,7 +647,10 @@ impl<C: Sync> Dag<C> {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Freshness {
-    Fresh,
+    /// Cached outputs match every input; `ran_for_s` is the wall time of the run that made them.
+    Fresh {
+        ran_for_s: f64,
+    },
     Stale(Vec<String>),
 }
 

@@ -229,18 +229,29 @@ fn real_main() -> Result<ExitCode> {
             let resolver = ManifestResolver::new(&config)?;
             let cache = Cache::open(&cache_dir)?;
             let status = dag.explain(&config, &cache, &resolver, &profile, &[])?;
-            println!("{:<22} {:<7} {:<40} about", "stage", "status", "depends on");
+            // `ran for`: the wall time of the run whose outputs are cached (what a stage costs).
+            let w = status.iter().map(|(id, _)| id.len()).max().unwrap_or(5);
+            println!(
+                "{:<w$} {:<7} {:>10} {:<40} about",
+                "stage", "status", "ran for", "depends on"
+            );
             for (id, fresh) in status {
                 let s = dag.stage(&id)?;
                 let mut deps: Vec<String> = s.deps.iter().map(|d| d.to_string()).collect();
                 deps.extend(s.optional_deps.iter().map(|d| format!("{d}?")));
                 deps.extend(s.data.iter().map(|d| format!("data:{d}")));
-                let st = if fresh == Freshness::Fresh {
-                    "fresh"
-                } else {
-                    "stale"
+                let (st, ran) = match fresh {
+                    Freshness::Fresh { ran_for_s } => ("fresh", format!("{ran_for_s:.1} s")),
+                    Freshness::Stale(_) => ("stale", "—".into()),
                 };
-                println!("{:<22} {:<7} {:<40} {}", id, st, deps.join(", "), s.about);
+                println!(
+                    "{:<w$} {:<7} {:>10} {:<40} {}",
+                    id,
+                    st,
+                    ran,
+                    deps.join(", "),
+                    s.about
+                );
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -252,7 +263,9 @@ fn real_main() -> Result<ExitCode> {
             let cache = Cache::open(&cache_dir)?;
             for (id, fresh) in dag.explain(&config, &cache, &resolver, &profile, &[stage])? {
                 match fresh {
-                    Freshness::Fresh => println!("{id}: fresh (cached outputs match every input)"),
+                    Freshness::Fresh { ran_for_s } => println!(
+                        "{id}: fresh (cached outputs match every input; made in {ran_for_s:.1} s)"
+                    ),
                     Freshness::Stale(reasons) => {
                         println!("{id}: would re-run because");
                         for r in reasons {

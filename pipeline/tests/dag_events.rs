@@ -197,8 +197,8 @@ fn explain_names_the_parameter_that_changed() {
         .explain(&cfg, &cache, &NoData, "test", &["d".into()])
         .unwrap();
     let get = |id: &str| e.iter().find(|(s, _)| s == id).unwrap().1.clone();
-    assert_eq!(get("a"), Freshness::Fresh);
-    assert_eq!(get("c"), Freshness::Fresh);
+    assert!(matches!(get("a"), Freshness::Fresh { .. }));
+    assert!(matches!(get("c"), Freshness::Fresh { .. }));
     match get("b") {
         Freshness::Stale(r) => assert!(r.iter().any(|x| x.contains("2.0 → 5.0")), "{r:?}"),
         f => panic!("b should be stale: {f:?}"),

@@ -132,7 +132,9 @@ fn stage_values_snapshots() {
             let Some(id) = e.stage.strip_prefix("pull.") else {
                 continue;
             };
-            let settle = read(&format!("settle.{id}"), "values.json");
+            // A `.drysettle` pull starts from the control's settle stage: take the pull's own dep.
+            let settle_id = &dag.stage(&e.stage).unwrap().deps[0];
+            let settle = read(settle_id, "values.json");
             let pull = read(&e.stage, "values.json");
             runs.insert(
                 id.to_string(),

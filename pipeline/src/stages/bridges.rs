@@ -605,12 +605,20 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
             .map(|&cs| id(&b.cohesion_scaling.system, cs, true)),
     );
     deps.extend(b.grain_sweep.iter().map(|s| id(s, 1.0, true)));
+    // Fig. 4b: the preparation check's first seed, settled cohesive and settled dry.
+    if let Some(&ps) = b.preparation_check.seeds.first() {
+        for v in [Variant::Base, Variant::DrySettle] {
+            let r = Run::new(&b.preparation_check.system, 1.0, true, ps).with(v);
+            deps.push(format!("pull.{}", r.id()));
+        }
+    }
     deps.sort();
     deps.dedup();
     Some(
         Stage::new(
             "fig_bridges",
-            2,
+            // v3: Fig. 4b, the preparation check.
+            3,
             "Figs. 3–8: bridge snapshots, Δf–separation, contacts, force chains, C_s scaling, grain sizes",
             move |c: &Config| json!({
                 "figures": c.paper.figures,
@@ -619,6 +627,7 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
                 "control": c.profile.bridges.control,
                 "cohesion_scaling": c.profile.bridges.cohesion_scaling,
                 "grain_sweep": c.profile.bridges.grain_sweep,
+                "preparation_check": c.profile.bridges.preparation_check,
                 "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m,
             }),
             fig_bridges,
@@ -648,16 +657,19 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         control: String,
         cohesion_scaling: crate::config::CohesionScaling,
         grain_sweep: Vec<String>,
+        preparation_check: crate::config::PreparationCheck,
         s_yy_n_per_m: f64,
     }
     let p: P = input.params()?;
     let size = (p.figures.width_px, p.figures.height_px);
-    let record = |system: &str, cs: f64, cohesive: bool| -> Result<(PullRecord, Value)> {
-        let id = format!("pull.{}", Run::new(system, cs, cohesive, p.seed).id());
+    let record_of = |run: Run| -> Result<(PullRecord, Value)> {
+        let id = format!("pull.{}", run.id());
         let rec: PullRecord = serde_json::from_slice(input.upstream_file(&id, "record.json")?)
             .with_context(|| format!("{id}: record.json"))?;
         Ok((rec, input.upstream_json(&id, "values.json")?))
     };
+    let record =
+        |system: &str, cs: f64, cohesive: bool| record_of(Run::new(system, cs, cohesive, p.seed));
     let mut out = Outputs::new();
     let mut vtk_files: Vec<(String, Vec<u8>)> = vec![];
     let mut emit = |name: &str, fig: Figure| -> Result<()> {
@@ -728,6 +740,49 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
             size_px: size,
         },
     )?;
+
+    // Fig. 4b: one packing prepared both ways (the preparation check), pulled at C_s = 1.
+    if let Some(&ps) = p.preparation_check.seeds.first() {
+        let sys = &p.preparation_check.system;
+        let both = [
+            (Variant::Base, "settled cohesive", palette::SERIES[1]),
+            (
+                Variant::DrySettle,
+                "settled dry, pulled cohesive",
+                palette::SERIES[2],
+            ),
+        ];
+        let mut layers = vec![];
+        for (v, label, color) in both {
+            let (r, _) = record_of(Run::new(sys, 1.0, true, ps).with(v))?;
+            layers.push(Layer::Line {
+                label: format!("{sys} s{ps} {label}"),
+                points: pts(&r),
+                color,
+                dashed: false,
+            });
+        }
+        let all = line_points(&layers);
+        let (x0, x1) = range(&mut all.iter().map(|p| p.0));
+        let (y0, y1) = range(&mut all.iter().map(|p| p.1));
+        layers.push(Layer::Line {
+            label: "paper's guide, slope 2.3 N/m".into(),
+            points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
+            color: palette::GUIDE,
+            dashed: true,
+        });
+        emit(
+            "fig4b_preparation",
+            Figure {
+                title: "Fig. 4b (not in the paper): the same system settled cohesive or dry".into(),
+                x: Axis::linear("Separation change [m]", x0, x1),
+                y: Axis::linear("Δf = f_p − f_g [N]", y0, y1),
+                layers,
+                legend: true,
+                size_px: size,
+            },
+        )?;
+    }
 
     // Fig. 5: contacts in tension and compression over time, L1 system of the layer series.
     let (rec, _) = record(&p.layer_series[0], 1.0, true)?;

@@ -707,6 +707,17 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         None => "—",
     }
     };
+    let settled = |d: &Value| match d["all_settled"].as_bool() {
+        Some(true) => "yes",
+        Some(false) => "**no**: at least one reached the settle time guard",
+        None => "—",
+    };
+    writeln!(
+        md,
+        "| every packing settled (E_r below the threshold) | {} | {} |",
+        settled(&p["settled_cohesive"]),
+        settled(&p["settled_dry"])
+    )?;
     writeln!(
         md,
         "| every run broke apart | {} | {} |\n",
