@@ -691,8 +691,42 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         }
     };
 
-    // Fig. 4: Δf vs separation change, each layer count, the dry control, the 2.3 N/m guide.
-    let mut layers = vec![];
+    // Δf vs separation change for each series, with the paper's 2.3 N/m guide (Figs. 4 and 4b).
+    let delta_f_figure = |title: &str, series: &[(String, PullRecord, rubble_figures::Rgb)]| {
+        let mut layers: Vec<Layer> = series
+            .iter()
+            .map(|(label, r, color)| Layer::Line {
+                label: label.clone(),
+                points: r
+                    .samples
+                    .iter()
+                    .filter(|s| s.t_s >= r.protocol.hold_s)
+                    .map(|s| (s.separation_change_m, s.delta_f_n))
+                    .collect(),
+                color: *color,
+                dashed: false,
+            })
+            .collect();
+        let all = line_points(&layers);
+        let (x0, x1) = range(&mut all.iter().map(|p| p.0));
+        let (y0, y1) = range(&mut all.iter().map(|p| p.1));
+        layers.push(Layer::Line {
+            label: "paper's guide, slope 2.3 N/m".into(),
+            points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
+            color: palette::GUIDE,
+            dashed: true,
+        });
+        Figure {
+            title: title.into(),
+            x: Axis::linear("Separation change [m]", x0, x1),
+            y: Axis::linear("Δf = f_p − f_g [N]", y0, y1),
+            layers,
+            legend: true,
+            size_px: size,
+        }
+    };
+
+    // Fig. 4: each layer count and the dry control.
     let mut series = vec![];
     for (i, s) in p.layer_series.iter().enumerate() {
         series.push((
@@ -706,81 +740,35 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         record(&p.control, 0.0, false)?.0,
         palette::NON_COHESIVE,
     ));
-    let pts = |r: &PullRecord| {
-        r.samples
-            .iter()
-            .filter(|s| s.t_s >= r.protocol.hold_s)
-            .map(|s| (s.separation_change_m, s.delta_f_n))
-            .collect::<Vec<_>>()
-    };
-    let (x0, x1) = range(&mut series.iter().flat_map(|(_, r, _)| pts(r)).map(|p| p.0));
-    let (y0, y1) = range(&mut series.iter().flat_map(|(_, r, _)| pts(r)).map(|p| p.1));
-    for (label, r, color) in &series {
-        layers.push(Layer::Line {
-            label: label.clone(),
-            points: pts(r),
-            color: *color,
-            dashed: false,
-        });
-    }
-    layers.push(Layer::Line {
-        label: "paper's guide, slope 2.3 N/m".into(),
-        points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
-        color: palette::GUIDE,
-        dashed: true,
-    });
     emit(
         "fig4",
-        Figure {
-            title: "Fig. 4: net pull on the top boulder vs separation change".into(),
-            x: Axis::linear("Separation change [m]", x0, x1),
-            y: Axis::linear("Δf = f_p − f_g [N]", y0, y1),
-            layers,
-            legend: true,
-            size_px: size,
-        },
+        delta_f_figure(
+            "Fig. 4: net pull on the top boulder vs separation change",
+            &series,
+        ),
     )?;
 
     // Fig. 4b: one packing prepared both ways (the preparation check), pulled at C_s = 1.
     if let Some(&ps) = p.preparation_check.seeds.first() {
         let sys = &p.preparation_check.system;
-        let both = [
+        let mut series = vec![];
+        for (v, label, color) in [
             (Variant::Base, "settled cohesive", palette::SERIES[1]),
             (
                 Variant::DrySettle,
                 "settled dry, pulled cohesive",
                 palette::SERIES[2],
             ),
-        ];
-        let mut layers = vec![];
-        for (v, label, color) in both {
+        ] {
             let (r, _) = record_of(Run::new(sys, 1.0, true, ps).with(v))?;
-            layers.push(Layer::Line {
-                label: format!("{sys} s{ps} {label}"),
-                points: pts(&r),
-                color,
-                dashed: false,
-            });
+            series.push((format!("{sys} s{ps} {label}"), r, color));
         }
-        let all = line_points(&layers);
-        let (x0, x1) = range(&mut all.iter().map(|p| p.0));
-        let (y0, y1) = range(&mut all.iter().map(|p| p.1));
-        layers.push(Layer::Line {
-            label: "paper's guide, slope 2.3 N/m".into(),
-            points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
-            color: palette::GUIDE,
-            dashed: true,
-        });
         emit(
             "fig4b_preparation",
-            Figure {
-                title: "Fig. 4b (not in the paper): the same system settled cohesive or dry".into(),
-                x: Axis::linear("Separation change [m]", x0, x1),
-                y: Axis::linear("Δf = f_p − f_g [N]", y0, y1),
-                layers,
-                legend: true,
-                size_px: size,
-            },
+            delta_f_figure(
+                "Fig. 4b (not in the paper): the same system settled cohesive or dry",
+                &series,
+            ),
         )?;
     }
 
