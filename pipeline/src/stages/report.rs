@@ -700,30 +700,31 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
             ms(&p["settled_dry"][q])
         )?;
     }
-    let apart = |d: &Value| {
-        match d["all_apart"].as_bool() {
-        Some(true) => "yes",
-        Some(false) => "**no**: at least one was still connected when the top boulder reached the box's periodic-image limit, so its max tension is a lower bound on its strength",
-        None => "—",
+    for (label, flag, no) in [
+        (
+            "every packing settled (E_r below the threshold)",
+            "all_settled",
+            "**no**: at least one reached the settle time guard",
+        ),
+        (
+            "every run broke apart",
+            "all_apart",
+            "**no**: at least one was still connected when the top boulder reached the box's periodic-image limit, so its max tension is a lower bound on its strength",
+        ),
+    ] {
+        let yes_no = |d: &Value| match d[flag].as_bool() {
+            Some(true) => "yes",
+            Some(false) => no,
+            None => "—",
+        };
+        writeln!(
+            md,
+            "| {label} | {} | {} |",
+            yes_no(&p["settled_cohesive"]),
+            yes_no(&p["settled_dry"])
+        )?;
     }
-    };
-    let settled = |d: &Value| match d["all_settled"].as_bool() {
-        Some(true) => "yes",
-        Some(false) => "**no**: at least one reached the settle time guard",
-        None => "—",
-    };
-    writeln!(
-        md,
-        "| every packing settled (E_r below the threshold) | {} | {} |",
-        settled(&p["settled_cohesive"]),
-        settled(&p["settled_dry"])
-    )?;
-    writeln!(
-        md,
-        "| every run broke apart | {} | {} |\n",
-        apart(&p["settled_cohesive"]),
-        apart(&p["settled_dry"])
-    )?;
+    writeln!(md)?;
 
     writeln!(
         md,
