@@ -170,6 +170,9 @@ pub struct BridgesConfig {
     pub preparation_check: PreparationCheck,
     pub contact: rubble_experiments::bridge::ContactParams,
     pub gravity: rubble_experiments::bridge::GravitySettings,
+    /// A cheaper gravity mode for systems of at least `min_grains` grains (absent: `gravity` for all).
+    #[serde(default)]
+    pub gravity_large: Option<LargeGravity>,
     pub settle: rubble_experiments::bridge::SettleOptions,
     pub pull: rubble_experiments::bridge::PullProtocol,
     pub analysis: rubble_experiments::bridge::AnalysisOptions,
@@ -200,6 +203,25 @@ pub struct GravityCheck {
     pub system: String,
     pub seeds: Vec<u64>,
     pub reference: rubble_experiments::bridge::GravitySettings,
+}
+
+/// `[bridges.gravity_large]`: the gravity of systems with at least `min_grains` grains; the
+/// gravity check also runs its system's seeds with it (`.glarge`) against the reference.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LargeGravity {
+    pub min_grains: usize,
+    pub mode: rubble_dem::GravityMode,
+    pub refresh_every: u32,
+}
+
+impl LargeGravity {
+    pub fn settings(&self) -> rubble_experiments::bridge::GravitySettings {
+        rubble_experiments::bridge::GravitySettings {
+            mode: self.mode,
+            refresh_every: self.refresh_every,
+        }
+    }
 }
 
 /// Runs of `system` settled without cohesion and pulled with C_s = 1 (`.drysettle`), compared
@@ -368,6 +390,29 @@ impl Checker<'_> {
     fn fraction(&mut self, key: &str, v: f64) {
         if !(v > 0.0 && v <= 1.0) {
             self.fail(key, format!("is {v}; must be in (0, 1]"));
+        }
+    }
+    /// A refresh interval of at least one step and, for a tree, a usable θ and leaf size.
+    fn gravity(&mut self, key: &str, g: rubble_experiments::bridge::GravitySettings) {
+        if g.refresh_every == 0 {
+            self.fail(
+                &format!("{key}.refresh_every"),
+                "is 0; must be an integer ≥ 1 (steps)".into(),
+            );
+        }
+        if let rubble_dem::GravityMode::Tree { theta, leaf_size } = g.mode {
+            if !(theta > 0.0 && theta <= 1.5) {
+                self.fail(
+                    &format!("{key}.mode.tree.theta"),
+                    format!("is {theta}; must be in (0, 1.5] (Barnes–Hut opening angle)"),
+                );
+            }
+            if !(1..=4096).contains(&leaf_size) {
+                self.fail(
+                    &format!("{key}.mode.tree.leaf_size"),
+                    format!("is {leaf_size}; must be an integer in 1..=4096"),
+                );
+            }
         }
     }
     fn all_positive(&mut self, key: &str, vs: &[f64]) {
@@ -654,11 +699,15 @@ impl ProfileConfig {
         }
         c.all_positive("bridges.sensitivity.kn_factors", &b.sensitivity.kn_factors);
         c.all_positive("bridges.sensitivity.mu", &b.sensitivity.mu);
-        if b.gravity_check.reference.refresh_every == 0 {
-            c.fail(
-                "bridges.gravity_check.reference.refresh_every",
-                "is 0; must be an integer ≥ 1 (steps)".into(),
-            );
+        let mut gravities = vec![
+            ("bridges.gravity", b.gravity),
+            ("bridges.gravity_check.reference", b.gravity_check.reference),
+        ];
+        if let Some(l) = &b.gravity_large {
+            gravities.push(("bridges.gravity_large", l.settings()));
+        }
+        for (key, g) in gravities {
+            c.gravity(key, g);
         }
         if b.seeds.is_empty() {
             c.fail("bridges.seeds", "is empty; list at least one seed".into());
@@ -749,5 +798,44 @@ mod tests {
         assert_eq!(locate_key(t, "b.x"), Some((4, 3)));
         assert_eq!(locate_key(t, "b.y"), Some((5, 1)));
         assert_eq!(locate_key(t, "b.z"), None);
+    }
+
+    /// A tree gravity with an unusable opening angle is refused before anything runs, and the
+    /// error names the file and the key.
+    #[test]
+    fn a_bad_tree_opening_angle_names_its_key() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let quick = std::fs::read_to_string(root.join("configs/profiles/quick.toml")).unwrap();
+        let needle = "mode = { tree = { theta = 0.5, leaf_size = 8 } }";
+        assert!(
+            quick.contains(needle),
+            "quick.toml has no gravity_large tree"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let bad = dir.path().join("quick.toml");
+        std::fs::write(
+            &bad,
+            quick.replacen(
+                needle,
+                "mode = { tree = { theta = 0.0, leaf_size = 8 } }",
+                1,
+            ),
+        )
+        .unwrap();
+        let paper = root.join("configs/rubble.toml");
+        let e = Config::load_files(&root, "quick", &paper, &bad).unwrap_err();
+        let text = format!("{e}");
+        assert!(
+            text.contains("bridges.gravity_large.mode.tree.theta"),
+            "{text}"
+        );
+        assert!(text.contains("quick.toml"), "{text}");
+        assert!(Config::load_files(
+            &root,
+            "quick",
+            &paper,
+            &root.join("configs/profiles/quick.toml")
+        )
+        .is_ok());
     }
 }

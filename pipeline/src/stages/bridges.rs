@@ -37,6 +37,9 @@ pub enum Variant {
     Mu(f64),
     /// `[bridges.gravity_check] reference` gravity instead of the profile's (`.gref`).
     ReferenceGravity,
+    /// `[bridges.gravity_large]` gravity whatever the system's size (`.glarge`): the gravity
+    /// check's runs of the cheaper mode that the large systems use.
+    LargeGravity,
     /// `[bridges.preparation_check]`: pulled cohesive from the non-cohesive control's settled
     /// packing (`.drysettle`), so it has no settle stage of its own.
     DrySettle,
@@ -69,6 +72,7 @@ impl Run {
             Variant::KnFactor(f) => format!("{base}.kn{f}"),
             Variant::Mu(m) => format!("{base}.mu{m}"),
             Variant::ReferenceGravity => format!("{base}.gref"),
+            Variant::LargeGravity => format!("{base}.glarge"),
             Variant::DrySettle => format!("{base}.drysettle"),
         }
     }
@@ -90,7 +94,10 @@ impl Run {
                 c.kt_n_m *= f;
             }
             Variant::Mu(m) => c.mu = m,
-            Variant::Base | Variant::ReferenceGravity | Variant::DrySettle => {}
+            Variant::Base
+            | Variant::ReferenceGravity
+            | Variant::LargeGravity
+            | Variant::DrySettle => {}
         }
         c
     }
@@ -145,6 +152,9 @@ pub fn runs(b: &BridgesConfig) -> Vec<Run> {
     for &seed in &g.seeds {
         push(Run::new(&g.system, 1.0, true, seed));
         push(Run::new(&g.system, 1.0, true, seed).with(Variant::ReferenceGravity));
+        if b.gravity_large.is_some() {
+            push(Run::new(&g.system, 1.0, true, seed).with(Variant::LargeGravity));
+        }
     }
     let p = &b.preparation_check;
     for &seed in &p.seeds {
@@ -158,18 +168,33 @@ fn system_for(b: &BridgesConfig, run: &Run) -> Result<BridgeSystem> {
     let (layers, d_min, d_max) = parse_system(&run.system)?;
     let mut s = BridgeSystem::paper(layers, d_min, d_max, run.cohesive, run.seed)?;
     s.cs_settle = if run.cohesive { run.cs } else { 0.0 };
-    s.gravity = if run.variant == Variant::ReferenceGravity {
-        b.gravity_check.reference
-    } else {
-        b.gravity
-    };
     let fidelity = match b.fidelity.as_str() {
         "paper" => Fidelity::Paper,
         _ => Fidelity::Quick {
             grains_per_layer: b.quick_grains_per_layer,
         },
     };
-    Ok(s.with_fidelity(fidelity)?)
+    let mut s = s.with_fidelity(fidelity)?;
+    s.gravity = gravity_for(b, run.variant, s.n_grains())?;
+    Ok(s)
+}
+
+/// The gravity a run uses: the check's variants force theirs; otherwise `[bridges.gravity_large]`
+/// from its `min_grains` up, else `[bridges.gravity]`.
+fn gravity_for(
+    b: &BridgesConfig,
+    variant: Variant,
+    n_grains: usize,
+) -> Result<rubble_experiments::bridge::GravitySettings> {
+    Ok(match (variant, &b.gravity_large) {
+        (Variant::ReferenceGravity, _) => b.gravity_check.reference,
+        (Variant::LargeGravity, Some(l)) => l.settings(),
+        (Variant::LargeGravity, None) => {
+            bail!("a `.glarge` run needs a [bridges.gravity_large] section")
+        }
+        (_, Some(l)) if n_grains >= l.min_grains => l.settings(),
+        _ => b.gravity,
+    })
 }
 
 /// The settle and pull stages of every run, plus the aggregate and figure stages.
@@ -226,7 +251,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             "bridges",
             // v2: sensitivity, gravity check, pooled correction factors, min/max.
             // v3: preparation check.
-            3,
+            // v4: the gravity check also compares `[bridges.gravity_large]` with the reference.
+            4,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
             |c: &Config| {
                 json!({"bridges": {
@@ -238,6 +264,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                 "gravity_check": c.profile.bridges.gravity_check,
                 "preparation_check": c.profile.bridges.preparation_check,
                 "gravity": c.profile.bridges.gravity,
+                "gravity_large": c.profile.bridges.gravity_large,
                 "seeds": c.profile.bridges.seeds,
                 "fidelity": c.profile.bridges.fidelity,
             }, "hamaker_n_per_m": c.paper.strength.hamaker_n_per_m})
@@ -350,6 +377,7 @@ struct AggBridges {
     gravity_check: crate::config::GravityCheck,
     preparation_check: crate::config::PreparationCheck,
     gravity: rubble_experiments::bridge::GravitySettings,
+    gravity_large: Option<crate::config::LargeGravity>,
     seeds: Vec<u64>,
     fidelity: String,
 }
@@ -521,34 +549,37 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         sensitivity.push(json!({"change": label, "all": describe(&rows)}));
     }
 
-    // Gravity check: a headline number passes when the profile's gravity moves its seed mean by
-    // less than the reference runs' seed standard deviation (the ensemble spread).
+    // Gravity check: a headline number passes when a cheaper gravity moves its seed mean by less
+    // than the reference runs' seed standard deviation (the ensemble spread).
     let g = &b.gravity_check;
-    let profile_rows = summaries(input, &g.system, 1.0, true, &g.seeds)?;
-    let reference_rows = variant_summaries(
-        input,
-        &g.system,
-        1.0,
-        true,
-        &g.seeds,
-        Variant::ReferenceGravity,
-    )?;
-    let (dp, dr) = (describe(&profile_rows), describe(&reference_rows));
-    let mut checks = vec![];
-    for q in GRAVITY_CHECK_QUANTITIES {
-        let (mp, mr, sd) = (
-            dp[q]["mean"].as_f64(),
-            dr[q]["mean"].as_f64(),
-            dr[q]["sd"].as_f64(),
-        );
-        let shift = mp.zip(mr).map(|(a, b)| a - b);
-        let within = shift.zip(sd).map(|(d, s)| d.abs() < s);
-        checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
-                           "shift": shift, "reference_sd": sd, "within_spread": within}));
-    }
-    let all_within = checks
-        .iter()
-        .all(|c| c["within_spread"].as_bool() == Some(true));
+    let seeds_of = |v: Variant| variant_summaries(input, &g.system, 1.0, true, &g.seeds, v);
+    let dr = describe(&seeds_of(Variant::ReferenceGravity)?);
+    let compare = |dp: &Value| {
+        let mut checks = vec![];
+        for q in GRAVITY_CHECK_QUANTITIES {
+            let (mp, mr, sd) = (
+                dp[q]["mean"].as_f64(),
+                dr[q]["mean"].as_f64(),
+                dr[q]["sd"].as_f64(),
+            );
+            let shift = mp.zip(mr).map(|(a, b)| a - b);
+            let within = shift.zip(sd).map(|(d, s)| d.abs() < s);
+            checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
+                               "shift": shift, "reference_sd": sd, "within_spread": within}));
+        }
+        let all_within = checks
+            .iter()
+            .all(|c| c["within_spread"].as_bool() == Some(true));
+        (checks, all_within)
+    };
+    let (checks, all_within) = compare(&describe(&seeds_of(Variant::Base)?));
+    let large = match &b.gravity_large {
+        Some(l) => {
+            let (checks, all_within) = compare(&describe(&seeds_of(Variant::LargeGravity)?));
+            json!({"gravity": l, "quantities": checks, "all_within_spread": all_within})
+        }
+        None => Value::Null,
+    };
     // Preparation check: the same seeds settled cohesive (base) and settled dry, both pulled at C_s = 1.
     let pc = &b.preparation_check;
     let preparation = json!({
@@ -571,7 +602,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         "sensitivity": {"system": sens.system, "runs": sensitivity},
         "gravity_check": {"system": g.system, "seeds": g.seeds, "profile_gravity": b.gravity,
                           "reference_gravity": g.reference, "quantities": checks,
-                          "all_within_spread": all_within},
+                          "all_within_spread": all_within, "large": large},
         "preparation_check": preparation,
     })))
 }
@@ -1088,6 +1119,44 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// `[bridges.gravity_large]` applies from its `min_grains` up and to the gravity check's
+    /// `.glarge` runs; every other run keeps `[bridges.gravity]` (so its cache key is unchanged).
+    #[test]
+    fn large_systems_and_glarge_runs_use_the_large_gravity() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        for profile in ["quick", "paper"] {
+            let config = Config::load(&root, profile).unwrap();
+            let b = &config.profile.bridges;
+            let large = b
+                .gravity_large
+                .expect("both profiles set gravity_large")
+                .settings();
+            assert_ne!(
+                large, b.gravity,
+                "{profile}: the large mode is the same as the default"
+            );
+            let gravity = |run: Run| system_for(b, &run).unwrap().gravity;
+            let l1 = Run::new("L1_2-3", 1.0, true, 1);
+            let l4 = Run::new("L4_2-3", 1.0, true, 1);
+            assert_eq!(gravity(l1.clone()), b.gravity, "{profile}: L1 2–3");
+            assert_eq!(gravity(l4.clone()), large, "{profile}: L4 2–3");
+            assert_eq!(gravity(l1.clone().with(Variant::LargeGravity)), large);
+            assert_eq!(
+                gravity(l4.with(Variant::ReferenceGravity)),
+                b.gravity_check.reference
+            );
+            let check = &b.gravity_check;
+            let glarge: Vec<_> = runs(b)
+                .into_iter()
+                .filter(|r| r.variant == Variant::LargeGravity)
+                .collect();
+            assert_eq!(glarge.len(), check.seeds.len(), "{profile}");
+            assert!(glarge
+                .iter()
+                .all(|r| r.system == check.system && r.id().ends_with(".glarge")));
         }
     }
 

@@ -633,33 +633,20 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         g["profile_gravity"],
         g["reference_gravity"]
     )?;
-    writeln!(md, "| quantity | profile gravity | reference gravity | shift of the mean | reference sd | within spread |\n|---|---|---|---|---|---|")?;
-    for q in g["quantities"].as_array().into_iter().flatten() {
+    gravity_check_table(md, g)?;
+    let large = &g["large"];
+    if !large.is_null() {
+        let l = &large["gravity"];
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
-            q["quantity"].as_str().unwrap_or("?"),
-            ms(&q["profile"]),
-            ms(&q["reference"]),
-            q["shift"].as_f64().map_or("—".into(), sig),
-            q["reference_sd"].as_f64().map_or("—".into(), sig),
-            match q["within_spread"].as_bool() {
-                Some(true) => "yes",
-                Some(false) => "**NO**",
-                None => "—",
-            }
+            "Systems of at least {} grains use `[bridges.gravity_large]` (mode {}, refresh every {} steps); the same seeds of {} run with it (`.glarge`) vs the same reference:\n",
+            l["min_grains"],
+            l["mode"],
+            l["refresh_every"],
+            g["system"].as_str().unwrap_or("?")
         )?;
+        gravity_check_table(md, large)?;
     }
-    writeln!(
-        md,
-        "\n**All within spread: {}.**\n",
-        if g["all_within_spread"].as_bool() == Some(true) {
-            "yes"
-        } else {
-            "NO — the cheaper gravity mode is not shown to be harmless"
-        }
-    )?;
-
     let p = &b["preparation_check"];
     writeln!(
         md,
@@ -746,6 +733,38 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         )?;
     }
     writeln!(md)?;
+    Ok(())
+}
+
+/// One gravity check's table: each headline quantity with a cheaper mode (`profile`) and the
+/// reference, the shift of the mean and whether it is within the reference seeds' spread.
+fn gravity_check_table(md: &mut String, g: &Value) -> Result<()> {
+    writeln!(md, "| quantity | cheaper gravity | reference gravity | shift of the mean | reference sd | within spread |\n|---|---|---|---|---|---|")?;
+    for q in g["quantities"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            q["quantity"].as_str().unwrap_or("?"),
+            ms(&q["profile"]),
+            ms(&q["reference"]),
+            q["shift"].as_f64().map_or("—".into(), sig),
+            q["reference_sd"].as_f64().map_or("—".into(), sig),
+            match q["within_spread"].as_bool() {
+                Some(true) => "yes",
+                Some(false) => "**NO**",
+                None => "—",
+            }
+        )?;
+    }
+    writeln!(
+        md,
+        "\n**All within spread: {}.**\n",
+        if g["all_within_spread"].as_bool() == Some(true) {
+            "yes"
+        } else {
+            "NO — the cheaper gravity mode is not shown to be harmless"
+        }
+    )?;
     Ok(())
 }
 
