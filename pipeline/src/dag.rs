@@ -122,17 +122,27 @@ impl StageInput<'_> {
     }
 }
 
+/// How often a stage writes a plain progress line when stderr is not a terminal (a `make paper`
+/// log): hour-long settles would otherwise say nothing until they end.
+const LOG_EVERY: Duration = Duration::from_secs(300);
+
 /// Progress reporting for a stage. The bar only appears once the stage has run for a second, so
-/// quick stages print just their summary line.
+/// quick stages print just their summary line. Without a terminal (`log_lines`), every
+/// [`LOG_EVERY`] it prints one plain line instead.
 pub struct StageProgress {
     bar: ProgressBar,
     started: Instant,
     shown: Mutex<bool>,
     multi: Option<MultiProgress>,
+    log_lines: bool,
+    last_line: Mutex<Instant>,
 }
 
 impl StageProgress {
     fn new(stage: &str, multi: Option<MultiProgress>) -> Self {
+        Self::with_log(stage, multi, false)
+    }
+    fn with_log(stage: &str, multi: Option<MultiProgress>, log_lines: bool) -> Self {
         let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
         bar.set_style(
             ProgressStyle::with_template(
@@ -142,11 +152,14 @@ impl StageProgress {
             .progress_chars("=> "),
         );
         bar.set_prefix(stage.to_string());
+        let now = Instant::now();
         StageProgress {
             bar,
-            started: Instant::now(),
+            started: now,
             shown: Mutex::new(false),
             multi,
+            log_lines,
+            last_line: Mutex::new(now),
         }
     }
     /// A progress handle that draws nothing (tests, library use).
@@ -169,6 +182,14 @@ impl StageProgress {
         self.bar.set_message(msg.into());
     }
     fn maybe_show(&self) {
+        if self.log_lines {
+            let mut last = self.last_line.lock().unwrap();
+            if last.elapsed() >= LOG_EVERY {
+                *last = Instant::now();
+                eprintln!("{}", self.log_line());
+            }
+            return;
+        }
         if self.started.elapsed() < Duration::from_secs(1) {
             return;
         }
@@ -180,6 +201,18 @@ impl StageProgress {
             }
             *shown = true;
         }
+    }
+    /// `   running  <stage> 12.3 % <message> (600 s so far)`, aligned with the summary lines.
+    fn log_line(&self) -> String {
+        let len = self.bar.length().unwrap_or(0).max(1);
+        format!(
+            "{:>10}  {:<24} {:.1} % {} ({:.0} s so far)",
+            "running",
+            self.bar.prefix(),
+            100.0 * self.bar.position() as f64 / len as f64,
+            self.bar.message(),
+            self.started.elapsed().as_secs_f64()
+        )
     }
     fn finish(&self) {
         self.bar.finish_and_clear();
@@ -382,6 +415,7 @@ impl<C: Sync> Dag<C> {
         let tty = std::io::stderr().is_terminal();
         // Bars only on a terminal; summary lines always (CI logs read them).
         let multi = (opts.interactive && tty).then(MultiProgress::new);
+        let log_lines = opts.interactive && !tty;
         let say = |line: String| match &multi {
             Some(m) => {
                 let _ = m.println(line);
@@ -511,7 +545,7 @@ impl<C: Sync> Dag<C> {
                     let multi = multi.clone();
                     running += 1;
                     scope.spawn(move || {
-                        let progress = StageProgress::new(&id, multi);
+                        let progress = StageProgress::with_log(&id, multi, log_lines);
                         let input = StageInput {
                             stage: &id,
                             profile,
@@ -741,4 +775,29 @@ fn materialise(cache: &Cache, out: &Path, entry: &Entry) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain line a log file gets names the stage, how far it is and what it last said.
+    #[test]
+    fn a_progress_log_line_names_stage_fraction_and_message() {
+        let p = StageProgress::with_log("settle.L2_2-3.cs1.s1", None, true);
+        p.set_length(1000);
+        p.set_position(250);
+        p.set_message("t = 5000 s, E_r = 3.10e-5");
+        let line = p.log_line();
+        assert!(
+            line.trim_start()
+                .starts_with("running  settle.L2_2-3.cs1.s1"),
+            "{line}"
+        );
+        assert!(
+            line.contains(" 25.0 % t = 5000 s, E_r = 3.10e-5 ("),
+            "{line}"
+        );
+        assert!(line.ends_with(" s so far)"), "{line}");
+    }
 }

@@ -252,7 +252,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             // v2: sensitivity, gravity check, pooled correction factors, min/max.
             // v3: preparation check.
             // v4: the gravity check also compares `[bridges.gravity_large]` with the reference.
-            4,
+            // v5: and gives each shift over its standard error.
+            5,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
             |c: &Config| {
                 json!({"bridges": {
@@ -564,8 +565,19 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
             );
             let shift = mp.zip(mr).map(|(a, b)| a - b);
             let within = shift.zip(sd).map(|(d, s)| d.abs() < s);
+            // Beside the criterion: the shift over its standard error (Welch), i.e.
+            // whether 3 seeds a side can tell the two modes apart at all.
+            let var_of_mean = |d: &Value| {
+                let n = d["n"].as_f64()?;
+                d["sd"].as_f64().map(|s| s * s / n)
+            };
+            let se = var_of_mean(&dp[q])
+                .zip(var_of_mean(&dr[q]))
+                .map(|(a, b)| (a + b).sqrt());
+            let t = shift.zip(se).and_then(|(d, e)| (e > 0.0).then(|| d / e));
             checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
-                               "shift": shift, "reference_sd": sd, "within_spread": within}));
+                               "shift": shift, "reference_sd": sd, "within_spread": within,
+                               "shift_over_standard_error": t}));
         }
         let all_within = checks
             .iter()

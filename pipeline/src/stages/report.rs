@@ -739,11 +739,11 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
 /// One gravity check's table: each headline quantity with a cheaper mode (`profile`) and the
 /// reference, the shift of the mean and whether it is within the reference seeds' spread.
 fn gravity_check_table(md: &mut String, g: &Value) -> Result<()> {
-    writeln!(md, "| quantity | cheaper gravity | reference gravity | shift of the mean | reference sd | within spread |\n|---|---|---|---|---|---|")?;
+    writeln!(md, "| quantity | cheaper gravity | reference gravity | shift of the mean | reference sd | within spread | shift / its standard error |\n|---|---|---|---|---|---|---|")?;
     for q in g["quantities"].as_array().into_iter().flatten() {
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |",
             q["quantity"].as_str().unwrap_or("?"),
             ms(&q["profile"]),
             ms(&q["reference"]),
@@ -753,7 +753,10 @@ fn gravity_check_table(md: &mut String, g: &Value) -> Result<()> {
                 Some(true) => "yes",
                 Some(false) => "**NO**",
                 None => "—",
-            }
+            },
+            q["shift_over_standard_error"]
+                .as_f64()
+                .map_or("—".into(), |t| format!("{t:.2}"))
         )?;
     }
     writeln!(
@@ -765,6 +768,7 @@ fn gravity_check_table(md: &mut String, g: &Value) -> Result<()> {
             "NO — the cheaper gravity mode is not shown to be harmless"
         }
     )?;
+    writeln!(md, "The criterion is the issue's (shift below the reference seeds' sd). The last column is the shift over its Welch standard error √(sd₁²/n₁ + sd₂²/n₂): |t| ≲ 2 means these seeds cannot tell the two modes apart.\n")?;
     Ok(())
 }
 
