@@ -574,7 +574,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
             let se = var_of_mean(&dp[q])
                 .zip(var_of_mean(&dr[q]))
                 .map(|(a, b)| (a + b).sqrt());
-            let t = shift.zip(se).and_then(|(d, e)| (e > 0.0).then(|| d / e));
+            let t = shift.zip(se).and_then(|(d, e)| (e > 0.0).then_some(d / e));
             checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
                                "shift": shift, "reference_sd": sd, "within_spread": within,
                                "shift_over_standard_error": t}));
