@@ -77,10 +77,18 @@ impl Run {
         }
     }
 
-    /// The run whose settle stage this run's pull starts from (itself, but for `DrySettle`).
+    /// The run whose settle stage this run's pull starts from. Issue 4: settle per system, pull
+    /// per system and C_s, so a cohesive run settles at C_s = 1 whatever C_s it is pulled with (the
+    /// cohesion-scaling pulls of one seed share one packing and differ only in C_s); `DrySettle`
+    /// starts from the non-cohesive control's packing; every other variant settles with its own
+    /// contact parameters or gravity.
     pub fn settled_as(&self) -> Run {
         match self.variant {
             Variant::DrySettle => Run::new(&self.system, 0.0, false, self.seed),
+            _ if self.cohesive => Run {
+                cs: 1.0,
+                ..self.clone()
+            },
             _ => self.clone(),
         }
     }
@@ -1169,6 +1177,27 @@ mod tests {
             assert!(glarge
                 .iter()
                 .all(|r| r.system == check.system && r.id().ends_with(".glarge")));
+        }
+    }
+
+    /// The cohesion-scaling pulls of a seed start from that seed's C_s = 1 settle stage.
+    #[test]
+    fn cohesion_scaling_pulls_share_the_systems_settled_packing() {
+        for profile in ["quick", "paper"] {
+            let st = stages_of(profile);
+            for cs in ["0.25", "0.5", "0.75", "1", "10"] {
+                let p = st
+                    .iter()
+                    .find(|s| s.id == format!("pull.L2_2-3.cs{cs}.s1"))
+                    .unwrap_or_else(|| panic!("{profile}: no C_s = {cs} pull"));
+                assert_eq!(p.deps, ["settle.L2_2-3.cs1.s1"], "{profile}: {}", p.id);
+            }
+            assert!(
+                !st.iter().any(|s| s.id.starts_with("settle.")
+                    && s.id.contains(".cs")
+                    && !s.id.contains(".cs1.")),
+                "{profile}: a settle stage at C_s != 1"
+            );
         }
     }
 
