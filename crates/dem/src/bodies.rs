@@ -1,9 +1,10 @@
 //! Structure-of-arrays body storage.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
 /// Kinematic constraint of one body.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub enum Constraint {
     /// Free 6-DOF body.
     #[default]
@@ -26,7 +27,7 @@ impl Constraint {
 /// Spheres as a structure of arrays; index = body id in this storage.
 ///
 /// Positions are never wrapped into a periodic box: self-gravity needs the real positions.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Bodies {
     /// Centre positions \[m\].
     pub pos: Vec<DVec3>,

@@ -34,14 +34,14 @@ pub struct NormalSpringDashpot {
 }
 
 /// History carried by one contact (pair or body–wall).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactState {
     /// Accumulated tangential (shear) displacement \[m\], LAMMPS `shear[3]`.
     pub shear: DVec3,
 }
 
 /// How a pair/wall interaction ended up in one step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
 pub enum ContactKind {
     /// No interaction.

@@ -102,7 +102,7 @@ pub fn separation(pbc: Option<&PeriodicBox>, xi: DVec3, xj: DVec3) -> DVec3 {
 }
 
 /// Half neighbour list with CSR views by first body and by incident body.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NeighborList {
     /// First body of each pair (i < j).
     pub pi: Vec<u32>,

@@ -952,6 +952,38 @@ pub fn step<T: TangentialModel, C: CohesionModel>(
     Ok(())
 }
 
+/// Everything a [`Simulation`] carries from one step to the next besides its configuration
+/// (contact law, walls, terms, box, dt): the bodies, the clock, the neighbour list with its
+/// contact histories and build positions, the wall histories, the cached gravity and the
+/// spin-up counters. Restored into a simulation built from the same configuration, it continues
+/// the run bit for bit (tested), which is what a resumable stage checkpoints. Derived buffers
+/// (the fixed-body mask, the kernel's packed records) are rebuilt from it, never saved.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimState {
+    /// Bodies, including the forces of the last evaluation (the next half kick uses them).
+    pub bodies: Bodies,
+    /// Simulation time \[s\].
+    pub time_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Neighbour list with contact histories (its pair order fixes the summation order).
+    pub nlist: NeighborList,
+    /// Per-pair net normal force of the last evaluation \[N\].
+    pub pair_fn: Vec<f64>,
+    /// Per-pair kind of the last evaluation.
+    pub pair_kind: Vec<ContactKind>,
+    /// Per (body, wall) history.
+    pub wall_state: Vec<ContactState>,
+    /// Per (body, wall) kind of the last evaluation.
+    pub wall_kind: Vec<ContactKind>,
+    /// Cached gravity accelerations and their age in steps.
+    pub grav_acc: Vec<DVec3>,
+    /// See `grav_acc`.
+    pub grav_age: u64,
+    /// Spin-ups applied so far, per [`BodyTerms::spin_ups`] entry.
+    pub spin_done: Vec<u32>,
+}
+
 /// Owner of a complete simulation state.
 #[derive(Debug, Clone)]
 pub struct Simulation<T: TangentialModel, C: CohesionModel> {
@@ -1064,6 +1096,69 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
         };
         setup(&mut s.bodies, world, &mut s.ws, skin_m, 0.0);
         Ok(s)
+    }
+
+    /// The state that, restored with [`Simulation::restore_state`] into a simulation built
+    /// from the same configuration, continues this run bit for bit.
+    pub fn save_state(&self) -> SimState {
+        let ws = &self.ws;
+        SimState {
+            bodies: self.bodies.clone(),
+            time_s: self.time_s,
+            steps: self.steps,
+            nlist: ws.nlist.clone(),
+            pair_fn: ws.pair_fn.clone(),
+            pair_kind: ws.pair_kind.clone(),
+            wall_state: ws.wall_state.clone(),
+            wall_kind: ws.wall_kind.clone(),
+            grav_acc: ws.grav_acc.clone(),
+            grav_age: ws.grav_age,
+            spin_done: ws.spin_done.clone(),
+        }
+    }
+
+    /// Continue from a saved state. Refuses a state whose sizes do not fit this simulation
+    /// (another body count, wall count or spin-up list): it was saved from another configuration.
+    pub fn restore_state(&mut self, state: SimState) -> Result<()> {
+        let n = state.bodies.len();
+        let nw = self.walls.len().max(1);
+        let np = state.nlist.pi.len();
+        let fits = n == self.bodies.len()
+            && state.bodies.radius == self.bodies.radius
+            && state.wall_state.len() == n * nw
+            && state.wall_kind.len() == n * nw
+            && state.grav_acc.len() == n
+            && state.spin_done.len() == self.terms.spin_ups.len()
+            && state.nlist.pj.len() == np
+            && state.nlist.state.len() == np
+            && state.pair_fn.len() == np
+            && state.pair_kind.len() == np;
+        if !fits {
+            return Err(invalid(
+                "saved simulation state",
+                n as f64,
+                "bodies, radii, walls, spin-ups and pair arrays matching this simulation",
+            ));
+        }
+        self.bodies = state.bodies;
+        self.time_s = state.time_s;
+        self.steps = state.steps;
+        let ws = &mut self.ws;
+        ws.nlist = state.nlist;
+        ws.pair_fn = state.pair_fn;
+        ws.pair_kind = state.pair_kind;
+        ws.wall_state = state.wall_state;
+        ws.wall_kind = state.wall_kind;
+        ws.grav_acc = state.grav_acc;
+        ws.grav_age = state.grav_age;
+        ws.spin_done = state.spin_done;
+        ws.fixed = self
+            .bodies
+            .constraint
+            .iter()
+            .map(|c| matches!(c, Constraint::Fixed))
+            .collect();
+        Ok(())
     }
 
     /// Recompute forces after the caller changed bodies or terms (rebuilds the list).
@@ -1215,7 +1310,8 @@ mod tests {
         assert_eq!(a, b);
     }
 
-    fn jostling_1728() -> Vec<u64> {
+    /// `speed`: the initial random velocities' range \[m/s\].
+    fn jostling_sim(speed: f64) -> Simulation<LinearHistory, NoCohesion> {
         {
             let mut b = Bodies::new();
             let mut s: u64 = 12345;
@@ -1228,7 +1324,7 @@ mod tests {
             for k in 0..1728 {
                 let (x, y, z) = (k % 12, (k / 12) % 12, k / 144);
                 let p = DVec3::new(x as f64, y as f64, z as f64) * 0.0195;
-                let v = DVec3::new(rnd(), rnd(), rnd()) * 0.02;
+                let v = DVec3::new(rnd(), rnd(), rnd()) * speed;
                 b.push_sphere(p, v, 0.01, 2000.0, 0, 0, Constraint::Free);
             }
             let law = ContactLaw {
@@ -1248,7 +1344,7 @@ mod tests {
                 hi: DVec3::splat(12.0 * 0.0195 - 0.00975),
                 periodic: [true; 3],
             };
-            let mut sim = Simulation::new(
+            Simulation::new(
                 b,
                 law,
                 vec![],
@@ -1257,7 +1353,55 @@ mod tests {
                 Some(2e-3),
                 0.003,
             )
-            .unwrap();
+            .unwrap()
+        }
+    }
+
+    fn bits(sim: &Simulation<LinearHistory, NoCohesion>) -> Vec<u64> {
+        sim.bodies
+            .pos
+            .iter()
+            .chain(&sim.bodies.omega)
+            .chain(&sim.bodies.vel)
+            .flat_map(|v| v.to_array().map(f64::to_bits))
+            .collect()
+    }
+
+    /// A run saved half way and restored into a freshly built simulation ends with the same
+    /// bits as the uninterrupted run (neighbour rebuilds and shear histories included).
+    #[test]
+    fn a_restored_state_continues_the_run_bit_for_bit() {
+        // Fast enough that the list is rebuilt after the restore.
+        let speed = 0.06;
+        let mut straight = jostling_sim(speed);
+        straight.run(600).unwrap();
+        let mut first = jostling_sim(speed);
+        first.run(100).unwrap();
+        let saved = first.save_state();
+        let builds_at_save = saved.nlist.builds;
+        let mut resumed = jostling_sim(speed);
+        resumed.restore_state(saved).unwrap();
+        resumed.run(500).unwrap();
+        assert!(
+            resumed.ws.nlist.builds > builds_at_save,
+            "test must rebuild the list after the restore (builds: {builds_at_save} at the save)"
+        );
+        assert_eq!(resumed.steps, 600);
+        assert_eq!(bits(&straight), bits(&resumed));
+        assert_eq!(straight.save_state(), resumed.save_state());
+    }
+
+    #[test]
+    fn a_state_from_another_body_set_is_refused() {
+        let mut sim = jostling_sim(0.02);
+        let mut state = sim.save_state();
+        state.bodies.radius[7] *= 1.5;
+        assert!(sim.restore_state(state).is_err());
+    }
+
+    fn jostling_1728() -> Vec<u64> {
+        {
+            let mut sim = jostling_sim(0.02);
             sim.run(300).unwrap();
             assert!(
                 !sim.ws.nlist.cross.is_empty(),

@@ -29,6 +29,9 @@ pub enum ExperimentError {
     /// JSON (de)serialisation of a state or record.
     #[error("JSON: {0}")]
     Json(#[from] serde_json::Error),
+    /// Saving a checkpoint failed (the caller's storage: a file it could not write, ...).
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
 }
 
 /// Crate result alias.

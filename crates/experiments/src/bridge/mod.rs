@@ -15,7 +15,9 @@ pub mod system;
 
 pub use params::ContactParams;
 pub use pull::{pull, ContactForce, NetworkSnapshot, PullProtocol, PullRecord, PullSample};
-pub use settle::{settle, SettleOptions};
+pub use settle::{
+    settle, settle_resumable, NoCheckpoints, SettleCheckpoint, SettleCheckpoints, SettleOptions,
+};
 pub use state::{SettleReport, SettleSnapshot, SettledState, ShearEntry};
 pub use summary::{summarize, AnalysisOptions, BridgeSummary};
 pub use system::{

@@ -33,7 +33,7 @@ use super::system::{BridgeSystem, BOTTOM, TOP};
 use super::Progress;
 use crate::error::{invalid, Result};
 use glam::DVec3;
-use rubble_dem::{Constraint, ContactKind, LocalDamping, ViscousDamping};
+use rubble_dem::{Constraint, ContactKind, LocalDamping, SimState, ViscousDamping};
 use serde::{Deserialize, Serialize};
 
 /// When to stop settling.
@@ -239,6 +239,67 @@ fn quench_boulders(sim: &mut BridgeSim) {
     }
 }
 
+/// A settle stopped at one of its E_r checks: everything the loop carries, so
+/// [`settle_resumable`] continues it to the same bits as a run that was never stopped (tested).
+/// A paper-profile settle takes hours; the pipeline saves one of these every few minutes so an
+/// interrupted run loses minutes, not the stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleCheckpoint {
+    /// The system being settled (a checkpoint only resumes the same system…).
+    pub system: BridgeSystem,
+    /// …with the same contact parameters…
+    pub params: ContactParams,
+    /// …and the same settle options.
+    pub options: SettleOptions,
+    /// The simulation at the check.
+    pub sim: SimState,
+    /// Peak kinetic energy so far \[J\] (E_r's denominator).
+    pub peak_kinetic_energy_j: f64,
+    /// (t, KE, E_r) of every check so far.
+    pub history: Vec<(f64, f64, f64)>,
+    /// While verifying: the step at which the undamped window ends.
+    pub verifying_until: Option<u64>,
+    /// When the grains first met the criterion (release phase only) \[s\].
+    pub grains_settled_s: Option<f64>,
+    /// Position snapshots taken so far.
+    pub snapshots: Vec<SettleSnapshot>,
+    /// Step at which the boulders were released to their axis (release phase only).
+    pub released_at: Option<u64>,
+}
+
+impl SettleCheckpoint {
+    /// Whether this checkpoint belongs to a settle of exactly these inputs.
+    pub fn fits(
+        &self,
+        system: &BridgeSystem,
+        params: &ContactParams,
+        options: &SettleOptions,
+    ) -> bool {
+        self.system == *system && self.params == *params && self.options == *options
+    }
+}
+
+/// Where a settle saves checkpoints (the pipeline: a file in the cache's scratch space).
+pub trait SettleCheckpoints: Send {
+    /// Asked at every E_r check: save now? (The pipeline: every few minutes of wall time; a
+    /// checkpoint never changes the run, so when it is taken cannot change any result.)
+    fn due(&mut self) -> bool;
+    /// Save this checkpoint; an error stops the settle with that error.
+    fn save(&mut self, checkpoint: &SettleCheckpoint) -> Result<()>;
+}
+
+/// Never saves.
+pub struct NoCheckpoints;
+
+impl SettleCheckpoints for NoCheckpoints {
+    fn due(&mut self) -> bool {
+        false
+    }
+    fn save(&mut self, _: &SettleCheckpoint) -> Result<()> {
+        Ok(())
+    }
+}
+
 /// Build `system` and run it until E_r < threshold or the time guard (reported in
 /// `report.settled`, never silently).
 pub fn settle(
@@ -247,16 +308,43 @@ pub fn settle(
     options: &SettleOptions,
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<SettledState> {
-    rubble_dem::on_pool_worker(|| settle_on_worker(system, params, options, progress))
+    settle_resumable(system, params, options, None, &mut NoCheckpoints, progress)
+}
+
+/// [`settle`], continued from `resume` when given (it must [`SettleCheckpoint::fits`] these
+/// inputs) and offering `checkpoints` a checkpoint at every E_r check. The result is the same,
+/// bit for bit, however often the run was stopped and resumed.
+pub fn settle_resumable(
+    system: &BridgeSystem,
+    params: &ContactParams,
+    options: &SettleOptions,
+    resume: Option<SettleCheckpoint>,
+    checkpoints: &mut dyn SettleCheckpoints,
+    progress: &mut (dyn FnMut(Progress) + Send),
+) -> Result<SettledState> {
+    rubble_dem::on_pool_worker(|| {
+        settle_on_worker(system, params, options, resume, checkpoints, progress)
+    })
 }
 
 fn settle_on_worker(
     system: &BridgeSystem,
     params: &ContactParams,
     options: &SettleOptions,
+    resume: Option<SettleCheckpoint>,
+    checkpoints: &mut dyn SettleCheckpoints,
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<SettledState> {
     options.validate()?;
+    if let Some(cp) = &resume {
+        if !cp.fits(system, params, options) {
+            return Err(invalid(
+                "settle checkpoint",
+                cp.sim.time_s,
+                "a checkpoint of this system with these contact parameters and settle options",
+            ));
+        }
+    }
     let mut bodies = system.build_bodies()?;
     if options.hold_boulders_fixed {
         for k in [BOTTOM, TOP] {
@@ -275,17 +363,47 @@ fn settle_on_worker(
     let every = ((options.check_every_s / sim.dt_s).round() as u64).max(1);
     let max_steps = (options.max_time_s / sim.dt_s).ceil() as u64;
     let gravity = sim.terms.gravity.clone().expect("bridge sims have gravity");
-    let mut peak = sim.kinetic_energy();
-    let mut history = Vec::new();
     let verify_steps = (options.verify_s / sim.dt_s).round() as u64;
-    // While verifying: the step at which the free (unquenched) window ends.
-    let mut verifying_until: Option<u64> = None;
-    let mut grains_settled_s: Option<f64> = None;
+    // Loop-carried state (all of it is in a checkpoint). While verifying, `verifying_until` is
+    // the step at which the free (unquenched, undamped) window ends; `released_at` is the step
+    // at which the boulders were released to their axis, when `release_s > 0`.
+    let (
+        mut peak,
+        mut history,
+        mut verifying_until,
+        mut grains_settled_s,
+        mut snapshots,
+        mut released_at,
+    ) = match resume {
+        Some(cp) => {
+            sim.restore_state(cp.sim)?;
+            (
+                cp.peak_kinetic_energy_j,
+                cp.history,
+                cp.verifying_until,
+                cp.grains_settled_s,
+                cp.snapshots,
+                cp.released_at,
+            )
+        }
+        None => (
+            sim.kinetic_energy(),
+            Vec::new(),
+            None,
+            None,
+            Vec::new(),
+            None,
+        ),
+    };
+    if verifying_until.is_some() {
+        sim.terms.damping = None;
+        sim.terms.local_damping = None;
+    }
     let mut times = options.snapshot_times_s.clone();
     times.sort_by(|a, b| a.total_cmp(b));
     times.dedup();
-    let mut pending = times.into_iter().peekable();
-    let mut snapshots = Vec::new();
+    // Snapshots are taken in time order, so those already taken are the first ones.
+    let mut pending = times.into_iter().skip(snapshots.len()).peekable();
     // A snapshot is taken at the first step whose time is within half a step of (or past) t.
     let mut take = |sim: &BridgeSim, snapshots: &mut Vec<SettleSnapshot>| {
         while let Some(&t) = pending.peek() {
@@ -300,10 +418,9 @@ fn settle_on_worker(
             });
         }
     };
+    // (A no-op on resume: every snapshot due by the checkpoint was taken before it.)
     take(&sim, &mut snapshots);
     let release_steps = (options.release_s / sim.dt_s).round() as u64;
-    // Boulders released to their axis (at this step), when `release_s > 0`.
-    let mut released_at: Option<u64> = None;
     let (settled, reason, er) = loop {
         for _ in 0..every {
             sim.run(1)?;
@@ -365,6 +482,20 @@ fn settle_on_worker(
         }
         if sim.steps >= max_steps {
             break (false, "max time reached (NOT settled)".to_string(), er);
+        }
+        if checkpoints.due() {
+            checkpoints.save(&SettleCheckpoint {
+                system: system.clone(),
+                params: *params,
+                options: options.clone(),
+                sim: sim.save_state(),
+                peak_kinetic_energy_j: peak,
+                history: history.clone(),
+                verifying_until,
+                grains_settled_s,
+                snapshots: snapshots.clone(),
+                released_at,
+            })?;
         }
     };
     let u = gravity.potential_energy(&sim.bodies);
