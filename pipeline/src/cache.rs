@@ -160,6 +160,20 @@ impl Cache {
             .join(format!("{key}.json"))
     }
 
+    /// Scratch folder for the checkpoints of one stage run with one key:
+    /// `<root>/partial/<stage>/<key>/`. Keyed like the entry, so a checkpoint is only ever
+    /// resumed by a run with exactly the same inputs; `rubble run` removes it once the entry is
+    /// stored. Deleting it only costs the time saved.
+    pub fn scratch_dir(&self, stage: &str, key: &str) -> PathBuf {
+        self.root.join("partial").join(stage).join(key)
+    }
+
+    /// Whether some run of `stage` left a scratch folder (a checkpoint to resume from, when its
+    /// key is the current one).
+    pub fn has_scratch(&self, stage: &str) -> bool {
+        fs::read_dir(self.root.join("partial").join(stage)).is_ok_and(|mut d| d.next().is_some())
+    }
+
     fn last_path(&self, profile: &str, stage: &str) -> PathBuf {
         self.root
             .join("last")

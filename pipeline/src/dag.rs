@@ -88,6 +88,12 @@ pub struct StageInput<'a> {
     /// Data manifest entry → verified local path.
     pub data: &'a BTreeMap<String, PathBuf>,
     pub progress: &'a StageProgress,
+    /// Scratch folder of this stage *and key* ([`Cache::scratch_dir`]) for a long stage's
+    /// checkpoints; it may not exist yet. Removed once the stage's entry is stored; never an
+    /// input of any key (a checkpoint may shorten a run, never change its bytes).
+    pub scratch: &'a Path,
+    /// How often a long stage saves a checkpoint \[wall s\] (`rubble run --checkpoint-every`).
+    pub checkpoint_every_s: f64,
 }
 
 impl StageInput<'_> {
@@ -136,6 +142,8 @@ pub struct StageProgress {
     multi: Option<MultiProgress>,
     log_lines: bool,
     last_line: Mutex<Instant>,
+    /// Wall time spent on this stage by earlier, interrupted runs it resumed from \[s\].
+    prior_wall_s: Mutex<f64>,
 }
 
 impl StageProgress {
@@ -160,6 +168,7 @@ impl StageProgress {
             multi,
             log_lines,
             last_line: Mutex::new(now),
+            prior_wall_s: Mutex::new(0.0),
         }
     }
     /// A progress handle that draws nothing (tests, library use).
@@ -180,6 +189,31 @@ impl StageProgress {
     }
     pub fn set_message(&self, msg: impl Into<String>) {
         self.bar.set_message(msg.into());
+    }
+    /// A stage resumed from a checkpoint says how much wall time the interrupted runs before
+    /// it spent, so the recorded stage time is the whole cost, not the last part.
+    pub fn add_prior_wall_s(&self, s: f64) {
+        *self.prior_wall_s.lock().unwrap() += s;
+    }
+    fn prior_wall_s(&self) -> f64 {
+        *self.prior_wall_s.lock().unwrap()
+    }
+    /// Print one line now (with a bar: above it; else on stderr) — for events worth a line of
+    /// their own, such as resuming from a checkpoint.
+    pub fn note(&self, line: impl AsRef<str>) {
+        let line = format!(
+            "{:>10}  {:<24} {}",
+            "note",
+            self.bar.prefix(),
+            line.as_ref()
+        );
+        match &self.multi {
+            Some(m) => {
+                let _ = m.println(line);
+            }
+            None if self.log_lines => eprintln!("{line}"),
+            None => {}
+        }
     }
     fn maybe_show(&self) {
         if self.log_lines {
@@ -295,6 +329,8 @@ pub struct RunOptions<'a> {
     pub out_dir: Option<&'a Path>,
     /// Print progress bars and one summary line per stage.
     pub interactive: bool,
+    /// How often long stages save a checkpoint \[wall s\]; see [`StageInput::checkpoint_every_s`].
+    pub checkpoint_every_s: f64,
 }
 
 /// The whole DAG plus the config it runs with.
@@ -543,6 +579,8 @@ impl<C: Sync> Dag<C> {
                     let run = stage.run.clone();
                     let profile = opts.profile;
                     let multi = multi.clone();
+                    let scratch = cache.scratch_dir(&id, &inputs.key());
+                    let checkpoint_every_s = opts.checkpoint_every_s;
                     running += 1;
                     scope.spawn(move || {
                         let progress = StageProgress::with_log(&id, multi, log_lines);
@@ -553,6 +591,8 @@ impl<C: Sync> Dag<C> {
                             upstream: &upstream,
                             data: &data_paths,
                             progress: &progress,
+                            scratch: &scratch,
+                            checkpoint_every_s,
                         };
                         let out =
                             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&input)))
@@ -565,7 +605,8 @@ impl<C: Sync> Dag<C> {
                                     Err(anyhow!("stage panicked: {msg}"))
                                 });
                         progress.finish();
-                        let _ = tx.send((id, inputs, out, t0.elapsed().as_secs_f64(), rebuilt));
+                        let elapsed = t0.elapsed().as_secs_f64() + progress.prior_wall_s();
+                        let _ = tx.send((id, inputs, out, elapsed, rebuilt));
                     });
                 }
                 if running == 0 {
@@ -578,7 +619,14 @@ impl<C: Sync> Dag<C> {
                 let (id, inputs, out, elapsed, rebuilt) = rx.recv().expect("workers hold a sender");
                 running -= 1;
                 match out.and_then(|o| {
+                    let scratch = cache.scratch_dir(&id, &inputs.key());
                     let e = cache.store_entry(opts.profile, inputs, &o, elapsed)?;
+                    // The entry is stored: its checkpoints are of no more use (the stage's
+                    // folder too, once no other key has any).
+                    let _ = std::fs::remove_dir_all(&scratch);
+                    if let Some(stage_dir) = scratch.parent() {
+                        let _ = std::fs::remove_dir(stage_dir);
+                    }
                     if let Some(dir) = opts.out_dir {
                         materialise(cache, dir, &e)?;
                     }

@@ -50,8 +50,13 @@ enum Command {
         /// Output folder root; outputs go to <OUT>/<profile>/<stage>/.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Long stages (the bridge settles) save a checkpoint this often [wall-clock seconds];
+        /// an interrupted run resumes from it and ends in the same bytes.
+        #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
+        checkpoint_every: f64,
     },
-    /// List stages with their dependencies and whether they are fresh or stale.
+    /// List stages with their dependencies and whether they are fresh, stale or partial (stale,
+    /// with a checkpoint that the next run resumes from).
     List {
         #[arg(long, default_value = "paper", env = "PROFILE")]
         profile: String,
@@ -162,8 +167,14 @@ fn real_main() -> Result<ExitCode> {
             profile,
             jobs,
             out,
+            checkpoint_every,
         } => {
             let t0 = Instant::now();
+            if !(checkpoint_every > 0.0 && checkpoint_every.is_finite()) {
+                anyhow::bail!(
+                    "--checkpoint-every {checkpoint_every}: must be a finite number of seconds > 0"
+                );
+            }
             // Everything that can be wrong with the input is checked before the cache is touched.
             let config = Config::load(&root, &profile)?;
             let dag = stages::paper_dag(&config)?;
@@ -188,6 +199,7 @@ fn real_main() -> Result<ExitCode> {
                     jobs,
                     out_dir: Some(&out_dir),
                     interactive: true,
+                    checkpoint_every_s: checkpoint_every,
                 },
             )?;
             let n = report.events.len();
@@ -230,6 +242,7 @@ fn real_main() -> Result<ExitCode> {
             let cache = Cache::open(&cache_dir)?;
             let status = dag.explain(&config, &cache, &resolver, &profile, &[])?;
             // `ran for`: the wall time of the run whose outputs are cached (what a stage costs).
+            // `partial`: stale, but an interrupted run left a checkpoint the next run resumes from.
             let w = status.iter().map(|(id, _)| id.len()).max().unwrap_or(5);
             println!(
                 "{:<w$} {:<7} {:>10} {:<40} about",
@@ -242,6 +255,7 @@ fn real_main() -> Result<ExitCode> {
                 deps.extend(s.data.iter().map(|d| format!("data:{d}")));
                 let (st, ran) = match fresh {
                     Freshness::Fresh { ran_for_s } => ("fresh", format!("{ran_for_s:.1} s")),
+                    Freshness::Stale(_) if cache.has_scratch(&id) => ("partial", "—".into()),
                     Freshness::Stale(_) => ("stale", "—".into()),
                 };
                 println!(

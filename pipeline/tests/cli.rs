@@ -342,3 +342,76 @@ fn a_closed_pipe_ends_the_listing_quietly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// A bridge settle SIGKILLed after it saved a checkpoint resumes from it on the next run and
+/// stores the same bytes as a settle that was never interrupted (a paper-profile settle runs for
+/// hours; this one is the quick L1 2–3 system cut to 600 s of simulated time).
+#[test]
+fn a_killed_settle_resumes_from_its_checkpoint_to_the_same_bytes() {
+    let stage = "settle.L1_2-3.cs1.s1";
+    let short = |root: &Path| {
+        let p = root.join("configs/profiles/quick.toml");
+        let s = std::fs::read_to_string(&p).unwrap();
+        let s = s.replacen("\nenabled = false\n", "\nenabled = true\n", 1);
+        let (guard, times) = (
+            "max_time_s = 8000.0",
+            "snapshot_times_s = [0.0, 1000.0, 2000.0]",
+        );
+        assert!(
+            s.contains(guard) && s.contains(times),
+            "quick settle options moved"
+        );
+        let s = s.replacen(guard, "max_time_s = 600.0", 1);
+        let s = s.replacen(times, "snapshot_times_s = [0.0, 100.0, 500.0]", 1);
+        std::fs::write(&p, s).unwrap();
+    };
+    let run = ["run", "--profile", "quick", "--jobs", "1", stage];
+    let reference = scratch(false);
+    short(reference.path());
+    let o = rubble(reference.path(), &run);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let state = |root: &Path| std::fs::read(root.join("out/quick").join(stage).join("state.json"));
+    let want = state(reference.path()).unwrap();
+
+    let root = scratch(false);
+    short(root.path());
+    let partial = root.path().join(".rubble-cache/partial").join(stage);
+    let checkpoint = || -> Option<PathBuf> {
+        let key = std::fs::read_dir(&partial).ok()?.next()?.ok()?.path();
+        Some(key.join("settle-checkpoint.json")).filter(|p| p.is_file())
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rubble"))
+        .arg("--root")
+        .arg(root.path())
+        .args(run)
+        .args(["--checkpoint-every", "0.2"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while checkpoint().is_none() && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill(); // SIGKILL on Unix
+    let _ = child.wait();
+    assert!(checkpoint().is_some(), "no checkpoint was written");
+    assert!(
+        state(root.path()).is_err(),
+        "the settle finished before it was killed: the test needs a longer settle"
+    );
+    let o = rubble(root.path(), &run);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("resuming from the checkpoint at t = "),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        state(root.path()).unwrap() == want,
+        "resumed settle differs"
+    );
+    assert!(
+        !partial.exists(),
+        "checkpoints are removed once the entry is stored"
+    );
+}

@@ -102,6 +102,7 @@ fn opts<'a>(targets: &[&str]) -> RunOptions<'a> {
         jobs: 2,
         out_dir: None,
         interactive: false,
+        checkpoint_every_s: 600.0,
     }
 }
 
@@ -304,4 +305,60 @@ fn output_folder_holds_exactly_the_current_files() {
     dag.run(&json!({"name": "old.png"}), &cache, &NoData, &o)
         .unwrap();
     assert_eq!(files(), ["old.png"]);
+}
+
+/// A stage that fails after leaving a checkpoint in its scratch folder finds it on the next run
+/// (same key), its recorded time includes the earlier run's, and the folder is gone once the
+/// entry is stored; a run with another key never sees it.
+#[test]
+fn a_stage_resumes_from_its_scratch_folder_which_is_removed_once_stored() {
+    let attempts = Arc::new(AtomicUsize::new(0));
+    let a2 = attempts.clone();
+    let dag = Dag::new(vec![Stage::new(
+        "long",
+        1,
+        "fails once, leaving a checkpoint",
+        |cfg: &Value| cfg["n"].clone(),
+        move |i| {
+            a2.fetch_add(1, Ordering::SeqCst);
+            let cp = i.scratch.join("cp.txt");
+            match std::fs::read_to_string(&cp) {
+                Ok(s) => {
+                    i.progress.add_prior_wall_s(1000.0);
+                    Ok(Outputs::from([("out.txt".to_string(), s.into_bytes())]))
+                }
+                Err(_) => {
+                    std::fs::create_dir_all(i.scratch)?;
+                    std::fs::write(&cp, format!("resumed {}", i.params))?;
+                    anyhow::bail!("interrupted")
+                }
+            }
+        },
+    )])
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let cfg = json!({"n": 1});
+    let r1 = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(r1.failed(), vec!["long"]);
+    let partial = dir.path().join("partial").join("long");
+    assert_eq!(std::fs::read_dir(&partial).unwrap().count(), 1);
+    let r2 = dag.run(&cfg, &cache, &NoData, &opts(&[])).unwrap();
+    assert_eq!(r2.ran(), vec!["long"]);
+    let ev = r2.events.iter().find(|e| e.stage == "long").unwrap();
+    assert!(
+        ev.elapsed_s >= 1000.0,
+        "prior wall time counted: {}",
+        ev.elapsed_s
+    );
+    assert!(
+        !partial.exists(),
+        "scratch folder removed once the entry is stored"
+    );
+    assert_eq!(attempts.load(Ordering::SeqCst), 2);
+    // Another key: its own (empty) scratch folder, so it starts over (fails once again).
+    let r3 = dag
+        .run(&json!({"n": 2}), &cache, &NoData, &opts(&[]))
+        .unwrap();
+    assert_eq!(r3.failed(), vec!["long"]);
 }

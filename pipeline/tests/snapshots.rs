@@ -79,6 +79,7 @@ fn stage_values_snapshots() {
                 jobs: 2,
                 out_dir: Some(out_dir.path()),
                 interactive: false,
+                checkpoint_every_s: 600.0,
             },
         )
         .unwrap();

@@ -6,15 +6,19 @@
 //! scaled by 0.5, seed 1; `L1_2-3.dry.s1` is the non-cohesive control.
 
 use super::json_output;
+use crate::cache::write_atomic;
 use crate::config::{BridgesConfig, Config};
 use crate::dag::{Outputs, Stage, StageInput};
 use anyhow::{bail, Context, Result};
 use rubble_experiments::bridge::{
-    pull, settle, summarize, AnalysisOptions, BridgeSystem, ContactParams, Fidelity, PullRecord,
-    SettledState,
+    pull, settle_resumable, summarize, AnalysisOptions, BridgeSystem, ContactParams, Fidelity,
+    PullRecord, SettleCheckpoint, SettleCheckpoints, SettledState,
 };
+use rubble_experiments::ExperimentError;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// One simulated bridge.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -295,15 +299,95 @@ fn settle_stage(input: &StageInput) -> Result<Outputs> {
     }
     let p: P = input.params()?;
     input.progress.set_length(1000);
-    let state = settle(&p.system, &p.contact, &p.settle, &mut |pr| {
-        input.progress.set_position((pr.fraction * 1000.0) as u64);
-        input
-            .progress
-            .set_message(format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value));
-    })?;
+    let path = input.scratch.join(SETTLE_CHECKPOINT);
+    let resume = load_settle_checkpoint(&path, &p.system, &p.contact, &p.settle);
+    let mut sink = FileCheckpoints {
+        path,
+        every_s: input.checkpoint_every_s,
+        last: Instant::now(),
+        started: Instant::now(),
+        prior_wall_s: 0.0,
+    };
+    if let Some((cp, wall_s)) = &resume {
+        input.progress.note(format!(
+            "resuming from the checkpoint at t = {:.0} s ({:.0} s of wall time before)",
+            cp.sim.time_s, wall_s
+        ));
+        input.progress.add_prior_wall_s(*wall_s);
+        sink.prior_wall_s = *wall_s;
+    } else if sink.path.exists() {
+        input.progress.note(format!(
+            "ignoring {}: not a checkpoint of this stage's inputs (starting from t = 0)",
+            sink.path.display()
+        ));
+    }
+    let state = settle_resumable(
+        &p.system,
+        &p.contact,
+        &p.settle,
+        resume.map(|(cp, _)| cp),
+        &mut sink,
+        &mut |pr| {
+            input.progress.set_position((pr.fraction * 1000.0) as u64);
+            input
+                .progress
+                .set_message(format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value));
+        },
+    )?;
     let mut out = json_output(serde_json::to_value(&state.report)?);
     out.insert("state.json".into(), state.to_json()?.into_bytes());
     Ok(out)
+}
+
+/// File name of a settle stage's checkpoint in its scratch folder.
+const SETTLE_CHECKPOINT: &str = "settle-checkpoint.json";
+
+/// What a settle checkpoint file holds: the checkpoint and the wall time spent to reach it
+/// (`C`: the checkpoint, or a reference to it when writing).
+#[derive(Serialize, Deserialize)]
+struct SettleCheckpointFile<C> {
+    wall_s: f64,
+    checkpoint: C,
+}
+
+/// The checkpoint at `path` with its wall time, if it is one of these inputs (a file that does
+/// not parse or belongs to other inputs is ignored: the settle starts over, never wrongly).
+fn load_settle_checkpoint(
+    path: &Path,
+    system: &BridgeSystem,
+    contact: &ContactParams,
+    settle: &rubble_experiments::bridge::SettleOptions,
+) -> Option<(SettleCheckpoint, f64)> {
+    let bytes = std::fs::read(path).ok()?;
+    let f: SettleCheckpointFile<SettleCheckpoint> = serde_json::from_slice(&bytes).ok()?;
+    f.checkpoint
+        .fits(system, contact, settle)
+        .then_some((f.checkpoint, f.wall_s))
+}
+
+/// Saves a settle checkpoint to a file every `every_s` of wall time (atomically: an interrupted
+/// write leaves the previous checkpoint).
+struct FileCheckpoints {
+    path: PathBuf,
+    every_s: f64,
+    last: Instant,
+    started: Instant,
+    prior_wall_s: f64,
+}
+
+impl SettleCheckpoints for FileCheckpoints {
+    fn due(&mut self) -> bool {
+        self.last.elapsed().as_secs_f64() >= self.every_s
+    }
+    fn save(&mut self, checkpoint: &SettleCheckpoint) -> rubble_experiments::Result<()> {
+        self.last = Instant::now();
+        let file = SettleCheckpointFile {
+            wall_s: self.prior_wall_s + self.started.elapsed().as_secs_f64(),
+            checkpoint,
+        };
+        let bytes = serde_json::to_vec(&file)?;
+        write_atomic(&self.path, &bytes).map_err(|e| ExperimentError::Checkpoint(format!("{e:#}")))
+    }
 }
 
 fn pull_stage(input: &StageInput) -> Result<Outputs> {
