@@ -56,8 +56,12 @@ fn a_resumed_settle_ends_in_the_same_bytes_as_an_uninterrupted_one() {
     assert!(matches!(err, ExperimentError::Checkpoint(_)), "{err}");
     let cp: SettleCheckpoint = serde_json::from_str(stop.saved.as_deref().unwrap()).unwrap();
     assert!(cp.fits(&sys, &p, &opts));
-    assert_eq!(cp.history.len(), 150);
-    assert_eq!(cp.snapshots.len(), 2, "snapshots at 0 and 100 s were taken");
+    assert_eq!(cp.progress.history.len(), 150);
+    assert_eq!(
+        cp.progress.snapshots.len(),
+        2,
+        "snapshots at 0 and 100 s were taken"
+    );
     let resumed =
         settle_resumable(&sys, &p, &opts, Some(cp), &mut NoCheckpoints, &mut |_| {}).unwrap();
     assert_eq!(resumed.snapshots.len(), 3);

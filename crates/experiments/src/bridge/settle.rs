@@ -253,17 +253,24 @@ pub struct SettleCheckpoint {
     pub options: SettleOptions,
     /// The simulation at the check.
     pub sim: SimState,
+    /// The settle loop's own state at the check.
+    pub progress: SettleLoop,
+}
+
+/// What the settle loop carries from one E_r check to the next besides the simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SettleLoop {
     /// Peak kinetic energy so far \[J\] (E_r's denominator).
     pub peak_kinetic_energy_j: f64,
-    /// (t, KE, E_r) of every check so far.
+    /// (t \[s\], KE \[J\], E_r) of every check so far.
     pub history: Vec<(f64, f64, f64)>,
-    /// While verifying: the step at which the undamped window ends.
+    /// While verifying: the step at which the free (unquenched, undamped) window ends.
     pub verifying_until: Option<u64>,
     /// When the grains first met the criterion (release phase only) \[s\].
     pub grains_settled_s: Option<f64>,
-    /// Position snapshots taken so far.
+    /// Position snapshots taken so far, in time order.
     pub snapshots: Vec<SettleSnapshot>,
-    /// Step at which the boulders were released to their axis (release phase only).
+    /// Step at which the boulders were released to their axis (`release_s > 0` only).
     pub released_at: Option<u64>,
 }
 
@@ -364,38 +371,21 @@ fn settle_on_worker(
     let max_steps = (options.max_time_s / sim.dt_s).ceil() as u64;
     let gravity = sim.terms.gravity.clone().expect("bridge sims have gravity");
     let verify_steps = (options.verify_s / sim.dt_s).round() as u64;
-    // Loop-carried state (all of it is in a checkpoint). While verifying, `verifying_until` is
-    // the step at which the free (unquenched, undamped) window ends; `released_at` is the step
-    // at which the boulders were released to their axis, when `release_s > 0`.
-    let (
-        mut peak,
-        mut history,
-        mut verifying_until,
-        mut grains_settled_s,
-        mut snapshots,
-        mut released_at,
-    ) = match resume {
+    let mut st = match resume {
         Some(cp) => {
             sim.restore_state(cp.sim)?;
-            (
-                cp.peak_kinetic_energy_j,
-                cp.history,
-                cp.verifying_until,
-                cp.grains_settled_s,
-                cp.snapshots,
-                cp.released_at,
-            )
+            cp.progress
         }
-        None => (
-            sim.kinetic_energy(),
-            Vec::new(),
-            None,
-            None,
-            Vec::new(),
-            None,
-        ),
+        None => SettleLoop {
+            peak_kinetic_energy_j: sim.kinetic_energy(),
+            history: Vec::new(),
+            verifying_until: None,
+            grains_settled_s: None,
+            snapshots: Vec::new(),
+            released_at: None,
+        },
     };
-    if verifying_until.is_some() {
+    if st.verifying_until.is_some() {
         sim.terms.damping = None;
         sim.terms.local_damping = None;
     }
@@ -403,7 +393,7 @@ fn settle_on_worker(
     times.sort_by(|a, b| a.total_cmp(b));
     times.dedup();
     // Snapshots are taken in time order, so those already taken are the first ones.
-    let mut pending = times.into_iter().skip(snapshots.len()).peekable();
+    let mut pending = times.into_iter().skip(st.snapshots.len()).peekable();
     // A snapshot is taken at the first step whose time is within half a step of (or past) t.
     let mut take = |sim: &BridgeSim, snapshots: &mut Vec<SettleSnapshot>| {
         while let Some(&t) = pending.peek() {
@@ -419,24 +409,25 @@ fn settle_on_worker(
         }
     };
     // (A no-op on resume: every snapshot due by the checkpoint was taken before it.)
-    take(&sim, &mut snapshots);
+    take(&sim, &mut st.snapshots);
     let release_steps = (options.release_s / sim.dt_s).round() as u64;
     let (settled, reason, er) = loop {
         for _ in 0..every {
             sim.run(1)?;
-            if verifying_until.is_none() {
-                if released_at.is_some() {
+            if st.verifying_until.is_none() {
+                if st.released_at.is_some() {
                     quench_boulders(&mut sim);
                 } else if options.quench {
                     quench(&mut sim);
                 }
             }
-            take(&sim, &mut snapshots);
+            take(&sim, &mut st.snapshots);
         }
         let ke = sim.kinetic_energy();
-        peak = peak.max(ke);
+        let peak = st.peak_kinetic_energy_j.max(ke);
+        st.peak_kinetic_energy_j = peak;
         let er = if peak > 0.0 { ke / peak } else { 0.0 };
-        history.push((sim.time_s, ke, er));
+        st.history.push((sim.time_s, ke, er));
         progress(Progress {
             stage: "settle",
             time_s: sim.time_s,
@@ -444,14 +435,14 @@ fn settle_on_worker(
             value: er,
         });
         let below = er < options.energy_ratio_threshold;
-        match (verifying_until, released_at) {
+        match (st.verifying_until, st.released_at) {
             (None, None) if below && options.hold_boulders_fixed && release_steps > 0 => {
                 for k in [BOTTOM, TOP] {
                     sim.bodies.set_constraint(k, Constraint::Axis(DVec3::Z));
                 }
                 sim.refresh();
-                released_at = Some(sim.steps);
-                grains_settled_s = Some(sim.time_s);
+                st.released_at = Some(sim.steps);
+                st.grains_settled_s = Some(sim.time_s);
             }
             (None, Some(r)) if below && sim.steps < r + release_steps => {}
             (None, _) if below && verify_steps == 0 => {
@@ -459,12 +450,12 @@ fn settle_on_worker(
             }
             (None, _) if below => {
                 // Free dynamics from here on: the state must hold still without damping.
-                verifying_until = Some(sim.steps + verify_steps);
+                st.verifying_until = Some(sim.steps + verify_steps);
                 sim.terms.damping = None;
                 sim.terms.local_damping = None;
             }
             (Some(_), _) if !below => {
-                verifying_until = None;
+                st.verifying_until = None;
                 let local = (options.local_damping > 0.0).then_some(LocalDamping {
                     fraction: options.local_damping,
                 });
@@ -489,12 +480,7 @@ fn settle_on_worker(
                 params: *params,
                 options: options.clone(),
                 sim: sim.save_state(),
-                peak_kinetic_energy_j: peak,
-                history: history.clone(),
-                verifying_until,
-                grains_settled_s,
-                snapshots: snapshots.clone(),
-                released_at,
+                progress: st.clone(),
             })?;
         }
     };
@@ -514,25 +500,25 @@ fn settle_on_worker(
         radius: b.radius.clone(),
         mass: b.mass.clone(),
         shear: shear_entries(&sim),
-        snapshots,
+        snapshots: st.snapshots,
         report: SettleReport {
             settled,
             reason,
             threshold: options.energy_ratio_threshold,
             energy_ratio: er,
             virial_ratio: sim.kinetic_energy() / u.abs(),
-            peak_kinetic_energy_j: peak,
+            peak_kinetic_energy_j: st.peak_kinetic_energy_j,
             time_s: sim.time_s,
             steps: sim.steps,
             boulders_held_fixed: options.hold_boulders_fixed,
-            grains_settled_time_s: grains_settled_s,
-            boulders_released: released_at.is_some(),
+            grains_settled_time_s: st.grains_settled_s,
+            boulders_released: st.released_at.is_some(),
             grain_grain_contacts: contacts.0,
             grain_boulder_contacts: contacts.1,
             coordination: (2 * contacts.0 + contacts.1) as f64 / (b.len() - 2) as f64,
             top_boulder_net_force_n: top_net,
             damping_per_s: options.damping_per_s,
-            history,
+            history: st.history,
         },
     })
 }
