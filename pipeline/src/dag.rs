@@ -325,6 +325,8 @@ pub struct RunOptions<'a> {
     /// Re-run the targets even when cached.
     pub force: bool,
     pub jobs: usize,
+    /// Rayon worker threads of each running stage, in a pool of its own (see [`Dag::run`]).
+    pub threads_per_stage: usize,
     /// Where outputs are materialised: `<out_dir>/<stage>/<file>`.
     pub out_dir: Option<&'a Path>,
     /// Print progress bars and one summary line per stage.
@@ -431,7 +433,9 @@ impl<C: Sync> Dag<C> {
     }
 
     /// Runs the selected stages in dependency order, independent ones in parallel (up to `jobs`),
-    /// reusing cache entries whose inputs are unchanged.
+    /// reusing cache entries whose inputs are unchanged. Each running stage computes on a rayon
+    /// pool of its own with `threads_per_stage` workers, so one stage's parallel passes never
+    /// hold up another's (results do not depend on the thread count).
     pub fn run(
         &self,
         config: &C,
@@ -581,6 +585,7 @@ impl<C: Sync> Dag<C> {
                     let multi = multi.clone();
                     let scratch = cache.scratch_dir(&id, &inputs.key());
                     let checkpoint_every_s = opts.checkpoint_every_s;
+                    let threads = opts.threads_per_stage.max(1);
                     running += 1;
                     scope.spawn(move || {
                         let progress = StageProgress::with_log(&id, multi, log_lines);
@@ -594,7 +599,7 @@ impl<C: Sync> Dag<C> {
                             scratch: &scratch,
                             checkpoint_every_s,
                         };
-                        let out =
+                        let guarded = || {
                             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&input)))
                                 .unwrap_or_else(|p| {
                                     let msg = p
@@ -603,7 +608,18 @@ impl<C: Sync> Dag<C> {
                                         .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                                         .unwrap_or_else(|| "panic".into());
                                     Err(anyhow!("stage panicked: {msg}"))
-                                });
+                                })
+                        };
+                        // A pool of the stage's own. In one pool shared by the running stages,
+                        // a worker running one stage's step loop keeps the other workers busy
+                        // stealing its parallel passes, and a stage queued behind it waits for
+                        // as long as it runs (seen: a 3-minute pull waited 40 minutes behind a
+                        // settle, and its recorded wall time would have included the wait).
+                        let out = match rayon::ThreadPoolBuilder::new().num_threads(threads).build()
+                        {
+                            Ok(pool) => pool.install(guarded),
+                            Err(e) => Err(anyhow!("starting the stage's {threads} threads: {e}")),
+                        };
                         progress.finish();
                         let elapsed = t0.elapsed().as_secs_f64() + progress.prior_wall_s();
                         let _ = tx.send((id, inputs, out, elapsed, rebuilt));

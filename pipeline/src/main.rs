@@ -47,6 +47,11 @@ enum Command {
         /// Stages run at the same time (independent ones only).
         #[arg(long, short, default_value_t = default_jobs())]
         jobs: usize,
+        /// Worker threads in all [default: RAYON_NUM_THREADS, else the number of cores]; each
+        /// running stage gets THREADS / JOBS of them (at least 1), in a pool of its own. Results
+        /// are bitwise identical whatever the count.
+        #[arg(long)]
+        threads: Option<usize>,
         /// Output folder root; outputs go to <OUT>/<profile>/<stage>/.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -166,10 +171,13 @@ fn real_main() -> Result<ExitCode> {
             force,
             profile,
             jobs,
+            threads,
             out,
             checkpoint_every,
         } => {
             let t0 = Instant::now();
+            // rayon's own default: RAYON_NUM_THREADS, else the number of cores.
+            let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
             if !(checkpoint_every > 0.0 && checkpoint_every.is_finite()) {
                 anyhow::bail!(
                     "--checkpoint-every {checkpoint_every}: must be a finite number of seconds > 0"
@@ -197,6 +205,7 @@ fn real_main() -> Result<ExitCode> {
                     targets,
                     force,
                     jobs,
+                    threads_per_stage: (threads / jobs.max(1)).max(1),
                     out_dir: Some(&out_dir),
                     interactive: true,
                     checkpoint_every_s: checkpoint_every,

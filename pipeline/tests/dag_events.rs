@@ -100,6 +100,7 @@ fn opts<'a>(targets: &[&str]) -> RunOptions<'a> {
         targets: targets.iter().map(|s| s.to_string()).collect(),
         force: false,
         jobs: 2,
+        threads_per_stage: 1,
         out_dir: None,
         interactive: false,
         checkpoint_every_s: 600.0,
@@ -361,4 +362,71 @@ fn a_stage_resumes_from_its_scratch_folder_which_is_removed_once_stored() {
         .run(&json!({"n": 2}), &cache, &NoData, &opts(&[]))
         .unwrap();
     assert_eq!(r3.failed(), vec!["long"]);
+}
+
+/// Two stages running at once each compute on a rayon pool of their own, of the requested size.
+/// `busy` keeps its pool's workers stealing its parallel passes until `waiter` has run on a
+/// worker: in one pool shared by both, `waiter` could wait in the queue for as long as `busy`
+/// ran (a paper-profile pull waited 40 minutes behind a settle that way).
+#[test]
+fn each_running_stage_has_a_rayon_pool_of_its_own() {
+    use rayon::prelude::*;
+    use std::sync::atomic::AtomicBool;
+    let waiter_ran = Arc::new(AtomicBool::new(false));
+    let (w1, w2) = (waiter_ran.clone(), waiter_ran.clone());
+    let on_worker = || {
+        json!({
+            "threads": rayon::current_num_threads(),
+            "on_worker": rayon::current_thread_index().is_some(),
+        })
+    };
+    let out =
+        |v: Value| Outputs::from([("pool.json".to_string(), serde_json::to_vec(&v).unwrap())]);
+    let dag = Dag::new(vec![
+        Stage::new(
+            "busy",
+            1,
+            "parallel passes until `waiter` ran",
+            |c: &Value| c.clone(),
+            move |_| {
+                rubble_dem::on_pool_worker(|| {
+                    let t0 = std::time::Instant::now();
+                    while !w1.load(Ordering::SeqCst) {
+                        let s: f64 = (0..4096u32).into_par_iter().map(f64::from).sum();
+                        assert_eq!(s, 4095.0 * 4096.0 / 2.0);
+                        anyhow::ensure!(t0.elapsed().as_secs() < 60, "`waiter` never ran");
+                    }
+                    Ok(out(on_worker()))
+                })
+            },
+        ),
+        Stage::new(
+            "waiter",
+            1,
+            "runs on a worker",
+            |c: &Value| c.clone(),
+            move |_| {
+                rubble_dem::on_pool_worker(|| {
+                    w2.store(true, Ordering::SeqCst);
+                    Ok(out(on_worker()))
+                })
+            },
+        ),
+    ])
+    .unwrap();
+    for threads in [1, 3] {
+        waiter_ran.store(false, Ordering::SeqCst);
+        let (dir, out_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let cache = Cache::open(dir.path()).unwrap();
+        let mut o = opts(&[]);
+        o.threads_per_stage = threads;
+        o.out_dir = Some(out_dir.path());
+        let r = dag.run(&json!(threads), &cache, &NoData, &o).unwrap();
+        assert_eq!(sorted(r.ran()), ["busy", "waiter"], "{:?}", r.events);
+        for stage in ["busy", "waiter"] {
+            let bytes = std::fs::read(out_dir.path().join(stage).join("pool.json")).unwrap();
+            let v: Value = serde_json::from_slice(&bytes).unwrap();
+            assert_eq!(v, json!({"threads": threads, "on_worker": true}), "{stage}");
+        }
+    }
 }

@@ -77,6 +77,7 @@ fn stage_values_snapshots() {
                 targets: vec!["report".into()],
                 force: false,
                 jobs: 2,
+                threads_per_stage: 1,
                 out_dir: Some(out_dir.path()),
                 interactive: false,
                 checkpoint_every_s: 600.0,
