@@ -613,7 +613,7 @@ impl<C: Sync> Dag<C> {
                         // A pool of the stage's own. In one pool shared by the running stages,
                         // a worker running one stage's step loop keeps the other workers busy
                         // stealing its parallel passes, and a stage queued behind it waits for
-                        // as long as it runs (seen: a 3-minute pull waited 40 minutes behind a
+                        // as long as it runs (seen: a 3-minute pull waited 32 minutes behind a
                         // settle, and its recorded wall time would have included the wait).
                         let out = match rayon::ThreadPoolBuilder::new().num_threads(threads).build()
                         {

@@ -367,7 +367,7 @@ fn a_stage_resumes_from_its_scratch_folder_which_is_removed_once_stored() {
 /// Two stages running at once each compute on a rayon pool of their own, of the requested size.
 /// `busy` keeps its pool's workers stealing its parallel passes until `waiter` has run on a
 /// worker: in one pool shared by both, `waiter` could wait in the queue for as long as `busy`
-/// ran (a paper-profile pull waited 40 minutes behind a settle that way).
+/// ran (a paper-profile pull waited 32 minutes behind a settle that way).
 #[test]
 fn each_running_stage_has_a_rayon_pool_of_its_own() {
     use rayon::prelude::*;
