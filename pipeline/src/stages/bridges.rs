@@ -84,11 +84,15 @@ impl Run {
     /// The run whose settle stage this run's pull starts from. Issue 4: settle per system, pull
     /// per system and C_s, so a cohesive run settles at C_s = 1 whatever C_s it is pulled with (the
     /// cohesion-scaling pulls of one seed share one packing and differ only in C_s); `DrySettle`
-    /// starts from the non-cohesive control's packing; every other variant settles with its own
-    /// contact parameters or gravity.
+    /// starts from the non-cohesive control's packing; a `Mu` run pulls the base packing with its
+    /// own μ (like C_s, μ is a pull parameter: the sensitivity asks how the yield moves with μ, and
+    /// pulling one packing with each μ isolates that; measured, μ in 0.25–1 does not change a paper
+    /// L1 2–3 settle by one bit, see `[bridges.sensitivity]`); every other variant settles with its
+    /// own contact parameters or gravity.
     pub fn settled_as(&self) -> Run {
         match self.variant {
             Variant::DrySettle => Run::new(&self.system, 0.0, false, self.seed),
+            Variant::Mu(_) => self.clone().with(Variant::Base).settled_as(),
             _ if self.cohesive => Run {
                 cs: 1.0,
                 ..self.clone()
@@ -243,6 +247,12 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             ));
         }
         let cs = if run.cohesive { run.cs } else { 0.0 };
+        // A pull that changes a contact parameter of its settled packing says so; the others
+        // carry no such key, so their cache keys do not depend on this option existing.
+        let mu = match run.variant {
+            Variant::Mu(m) => Some(m),
+            _ => None,
+        };
         stages.push(
             Stage::new(
                 pull_id.clone(),
@@ -250,7 +260,13 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                 // v4: the narrowest cross-section is taken only between the boulders.
                 4,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
-                move |c: &Config| json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis}),
+                move |c: &Config| {
+                    let mut p = json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis});
+                    if let Some(m) = mu {
+                        p["mu"] = json!(m);
+                    }
+                    p
+                },
                 pull_stage,
             )
             .deps(&[settle_id]),
@@ -396,6 +412,9 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
         cs: f64,
         pull: rubble_experiments::bridge::PullProtocol,
         analysis: AnalysisOptions,
+        /// μ for the pull, replacing the settled packing's (a `.mu` run).
+        #[serde(default)]
+        mu: Option<f64>,
     }
     let p: P = input.params()?;
     let settle_id = input
@@ -404,9 +423,12 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
         .next()
         .context("pull needs its settle stage")?
         .clone();
-    let state = SettledState::from_json(std::str::from_utf8(
+    let mut state = SettledState::from_json(std::str::from_utf8(
         input.upstream_file(&settle_id, "state.json")?,
     )?)?;
+    if let Some(mu) = p.mu {
+        state.params.mu = mu;
+    }
     input.progress.set_length(1000);
     let rec = pull(&state, p.cs, &p.pull, &mut |pr| {
         input.progress.set_position((pr.fraction * 1000.0) as u64);
@@ -1282,6 +1304,41 @@ mod tests {
                     && !s.id.contains(".cs1.")),
                 "{profile}: a settle stage at C_s != 1"
             );
+        }
+    }
+
+    /// A μ run pulls its seed's base packing with its own μ; no other pull names a μ, so their
+    /// cache keys are what they were before μ became a pull parameter.
+    #[test]
+    fn mu_runs_pull_the_base_packing_with_their_own_mu() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        for profile in ["quick", "paper"] {
+            let config = Config::load(&root, profile).unwrap();
+            let st = stages(&config).unwrap();
+            let sens = &config.profile.bridges.sensitivity;
+            assert!(!sens.mu.is_empty(), "{profile}: no μ runs");
+            assert!(
+                !st.iter()
+                    .any(|s| s.id.starts_with("settle.") && s.id.contains(".mu")),
+                "{profile}: a μ run has a settle stage of its own"
+            );
+            for &m in &sens.mu {
+                for &seed in &config.profile.bridges.seeds {
+                    let id = format!("pull.{}.cs1.s{seed}.mu{m}", sens.system);
+                    let p = st
+                        .iter()
+                        .find(|s| s.id == id)
+                        .unwrap_or_else(|| panic!("{profile}: no {id}"));
+                    assert_eq!(p.deps, [format!("settle.{}.cs1.s{seed}", sens.system)]);
+                    assert_eq!((p.params)(&config)["mu"].as_f64(), Some(m), "{id}");
+                }
+            }
+            for s in st
+                .iter()
+                .filter(|s| s.id.starts_with("pull.") && !s.id.contains(".mu"))
+            {
+                assert!((s.params)(&config).get("mu").is_none(), "{}", s.id);
+            }
         }
     }
 

@@ -732,7 +732,12 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
             ms(&d["tension_fraction_at_yield"])
         )?;
     }
-    writeln!(md)?;
+    writeln!(
+        md,
+        "\nA k_n run settles and is pulled with its k_n (k_t scaled with it); a μ run pulls its seed's \
+         base packing with its μ, set at the start of the 5 s hold, so the μ rows are paired with the \
+         base row seed by seed.\n"
+    )?;
     Ok(())
 }
 
