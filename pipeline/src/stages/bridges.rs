@@ -86,9 +86,9 @@ impl Run {
     /// cohesion-scaling pulls of one seed share one packing and differ only in C_s); `DrySettle`
     /// starts from the non-cohesive control's packing; a `Mu` run pulls the base packing with its
     /// own μ (like C_s, μ is a pull parameter: the sensitivity asks how the yield moves with μ, and
-    /// pulling one packing with each μ isolates that; measured, μ in 0.25–1 does not change a paper
-    /// L1 2–3 settle by one bit, see `[bridges.sensitivity]`); every other variant settles with its
-    /// own contact parameters or gravity.
+    /// pulling one packing with each μ isolates that; measured on three seed–μ pairs, μ = 0.25 or
+    /// 1 did not change a paper L1 2–3 settle by one bit, see `[bridges.sensitivity]`); every other
+    /// variant settles with its own contact parameters or gravity.
     pub fn settled_as(&self) -> Run {
         match self.variant {
             Variant::DrySettle => Run::new(&self.system, 0.0, false, self.seed),
@@ -101,7 +101,8 @@ impl Run {
         }
     }
 
-    /// The contact parameters this run uses.
+    /// The contact parameters this run settles with. A `Mu` run never settles (its pull sets μ on
+    /// the base packing, see `settled_as`).
     pub fn contact(&self, b: &BridgesConfig) -> ContactParams {
         let mut c = b.contact.clone();
         match self.variant {
@@ -109,8 +110,8 @@ impl Run {
                 c.kn_n_m *= f;
                 c.kt_n_m *= f;
             }
-            Variant::Mu(m) => c.mu = m,
-            Variant::Base
+            Variant::Mu(_)
+            | Variant::Base
             | Variant::ReferenceGravity
             | Variant::LargeGravity
             | Variant::DrySettle => {}
