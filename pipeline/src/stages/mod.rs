@@ -104,7 +104,7 @@ fn analytic_stages(bridges_enabled: bool) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            2,
+            3,
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,

@@ -542,7 +542,7 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
             ms(&d["tension_fraction_at_yield"])
         )?;
     }
-    writeln!(md, "\nMax bridge tension: the largest load-step mean of the net tensile force across the bridge's mid-plane (what the bridge transmits). Max Δf while connected: the applied pull minus gravity at the last sample with a contact path between the boulders; after yield the pull keeps growing 10 % per step while a thinning neck still links them, so it exceeds what the bridge carries. Bridge radius: at the narrowest cross-section, where the areal grain density falls to half its central value; centre packing: grain volume fraction within 0.1 m of the axis in the central slab (crates/experiments/src/bridge/analysis.rs).\n")?;
+    writeln!(md, "\nMax bridge tension: the largest load-step mean of the grains' net contact force on the top boulder along the pull axis (what the bridge transmits; in a quasi-static bridge the same force crosses every section, so the yield stress divides it by the narrowest section's area). Max Δf while connected: the applied pull minus gravity at the last sample with a contact path between the boulders; after yield the pull keeps growing 10 % per step while a thinning neck still links them, so it exceeds what the bridge carries. Bridge radius: at the narrowest cross-section, where the areal grain density falls to half its central value; centre packing: grain volume fraction within 0.1 m of the axis in the central slab (crates/experiments/src/bridge/analysis.rs).\n")?;
 
     writeln!(
         md,
