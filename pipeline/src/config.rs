@@ -213,6 +213,8 @@ pub struct LargeGravity {
     pub min_grains: usize,
     pub mode: rubble_dem::GravityMode,
     pub refresh_every: u32,
+    #[serde(default)]
+    pub boulders_every_step: bool,
 }
 
 impl LargeGravity {
@@ -220,6 +222,7 @@ impl LargeGravity {
         rubble_experiments::bridge::GravitySettings {
             mode: self.mode,
             refresh_every: self.refresh_every,
+            boulders_every_step: self.boulders_every_step,
         }
     }
 }

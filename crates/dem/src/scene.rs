@@ -313,6 +313,10 @@ pub struct GravitySpec {
     /// Symmetric group pairs [a, b] that attract each other; default all.
     #[serde(default)]
     pub pairs: Option<Vec<[u32; 2]>>,
+    /// Groups of a few bodies whose interactions are direct sums every step, whatever `mode` and
+    /// `refresh_every` say (those apply to the rest); default none.
+    #[serde(default)]
+    pub exact_groups: Vec<u32>,
 }
 
 fn g_si() -> f64 {
@@ -911,6 +915,7 @@ impl Scene {
             mode,
             refresh_every: g.refresh_every,
             interactions,
+            exact_groups: g.exact_groups.clone(),
         }
     }
 

@@ -74,9 +74,12 @@ pub struct Workspace {
     pub wall_state: Vec<ContactState>,
     /// Per (body, wall) kind of the last evaluation.
     pub wall_kind: Vec<ContactKind>,
-    /// Gravity accelerations (refreshed every k steps).
+    /// Gravity accelerations the last force evaluation used: `grav_refreshed` plus, when the
+    /// term has `exact_groups`, their interactions summed that step.
     pub grav_acc: Vec<DVec3>,
-    /// Steps since the gravity accelerations were refreshed.
+    /// The refreshed part of the gravity accelerations (recomputed every k steps).
+    pub grav_refreshed: Vec<DVec3>,
+    /// Steps since `grav_refreshed` was recomputed.
     pub grav_age: u64,
     fixed: Vec<bool>,
     spin_done: Vec<u32>,
@@ -153,6 +156,7 @@ pub fn setup<T: TangentialModel, C: CohesionModel>(
     ws.wall_state = vec![ContactState::default(); n * nw];
     ws.wall_kind = vec![ContactKind::None; n * nw];
     ws.grav_acc = vec![DVec3::ZERO; n];
+    ws.grav_refreshed = vec![DVec3::ZERO; n];
     ws.grav_age = u64::MAX;
     ws.spin_done = vec![0; world.terms.spin_ups.len()];
     ws.nlist.build(
@@ -292,13 +296,21 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
 ) {
     let law = world.law;
     let pbc = world.pbc;
-    // Self-gravity (refreshed every k steps).
+    // Self-gravity: the refreshed part every k steps, the exact groups' part every step.
     if let Some(g) = &world.terms.gravity {
         if ws.grav_age >= g.refresh_every as u64 {
-            g.accelerations(bodies, &mut ws.grav_acc);
+            g.refreshed_accelerations(bodies, &mut ws.grav_refreshed);
             ws.grav_age = 0;
         }
         ws.grav_age += 1;
+        if g.exact_groups.is_empty() {
+            ws.grav_acc.copy_from_slice(&ws.grav_refreshed);
+        } else {
+            g.exact_accelerations(bodies, &mut ws.grav_acc);
+            for (a, r) in ws.grav_acc.iter_mut().zip(&ws.grav_refreshed) {
+                *a = *r + *a;
+            }
+        }
     }
     let n = bodies.len();
     let np = ws.nlist.len();
@@ -395,7 +407,7 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
 /// Whether the running CPU has AVX2. The AVX2 build of a kernel is the same source with the
 /// same IEEE operations (Rust never contracts a*b+c into an FMA), so both paths give identical
 /// bits; AVX2 only buys three-operand encodings and wider registers.
-fn has_avx2() -> bool {
+pub(crate) fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         use std::sync::OnceLock;
@@ -976,9 +988,11 @@ pub struct SimState {
     pub wall_state: Vec<ContactState>,
     /// Per (body, wall) kind of the last evaluation.
     pub wall_kind: Vec<ContactKind>,
-    /// Cached gravity accelerations and their age in steps.
+    /// Gravity accelerations of the last evaluation (what a sample between steps reads).
     pub grav_acc: Vec<DVec3>,
-    /// See `grav_acc`.
+    /// Cached refreshed part of the gravity accelerations and its age in steps.
+    pub grav_refreshed: Vec<DVec3>,
+    /// See `grav_refreshed`.
     pub grav_age: u64,
     /// Spin-ups applied so far, per [`BodyTerms::spin_ups`] entry.
     pub spin_done: Vec<u32>,
@@ -1112,6 +1126,7 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
             wall_state: ws.wall_state.clone(),
             wall_kind: ws.wall_kind.clone(),
             grav_acc: ws.grav_acc.clone(),
+            grav_refreshed: ws.grav_refreshed.clone(),
             grav_age: ws.grav_age,
             spin_done: ws.spin_done.clone(),
         }
@@ -1128,6 +1143,7 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
             && state.wall_state.len() == n * nw
             && state.wall_kind.len() == n * nw
             && state.grav_acc.len() == n
+            && state.grav_refreshed.len() == n
             && state.spin_done.len() == self.terms.spin_ups.len()
             && state.nlist.pj.len() == np
             && state.nlist.state.len() == np
@@ -1150,6 +1166,7 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
         ws.wall_state = state.wall_state;
         ws.wall_kind = state.wall_kind;
         ws.grav_acc = state.grav_acc;
+        ws.grav_refreshed = state.grav_refreshed;
         ws.grav_age = state.grav_age;
         ws.spin_done = state.spin_done;
         ws.fixed = self
@@ -1388,6 +1405,159 @@ mod tests {
         );
         assert_eq!(resumed.steps, 600);
         assert_eq!(bits(&straight), bits(&resumed));
+        assert_eq!(straight.save_state(), resumed.save_state());
+    }
+
+    /// 60 light grains (group 0) drifting between two heavy bodies (group 1), self-gravity
+    /// among all, the grain–grain part refreshed every `refresh_every` steps.
+    fn boulders_and_grains(
+        refresh_every: u32,
+        exact_groups: Vec<u32>,
+    ) -> Simulation<LinearHistory, NoCohesion> {
+        let mut b = Bodies::new();
+        for z in [-1.0, 1.0] {
+            b.push_sphere(
+                DVec3::new(0.0, 0.0, z),
+                DVec3::ZERO,
+                0.3,
+                3200.0,
+                1,
+                0,
+                Constraint::Free,
+            );
+        }
+        for k in 0..60 {
+            let (x, y, z) = ((k % 5) as f64, ((k / 5) % 4) as f64, (k / 20) as f64);
+            let p = DVec3::new(x - 2.0, y - 1.5, z - 1.0) * 0.1;
+            let v = DVec3::new(y - 1.5, 2.0 - x, z - 1.0) * 1e-3;
+            b.push_sphere(p, v, 0.02, 3200.0, 0, 0, Constraint::Free);
+        }
+        let law = ContactLaw {
+            normal: NormalSpringDashpot {
+                kn_n_m: 5.0,
+                gamma_n_per_s: 10.0,
+            },
+            tangential: LinearHistory {
+                kt_n_m: 10.0 / 7.0,
+                gamma_t_per_s: 5.0,
+                mu: 0.5,
+            },
+            cohesion: NoCohesion,
+        };
+        let mut g = GravityTerm::all_pairs(&b, 6.674e-11, crate::GravityMode::Direct);
+        g.refresh_every = refresh_every;
+        g.exact_groups = exact_groups;
+        let terms = BodyTerms {
+            gravity: Some(g),
+            ..Default::default()
+        };
+        Simulation::new(b, law, vec![], terms, None, Some(0.02), 0.004).unwrap()
+    }
+
+    /// With `exact_groups`, the heavy bodies' gravity is current at every step while the
+    /// grain–grain part is refreshed every k steps: a heavy body's acceleration equals the full
+    /// sum at that step's positions bit for bit, a grain's only on refresh steps.
+    #[test]
+    fn exact_groups_are_summed_every_step_and_the_rest_is_refreshed() {
+        let k = 7;
+        let mut sim = boulders_and_grains(k, vec![1]);
+        let mut current_at = Vec::new();
+        for s in 0..30u64 {
+            sim.run(1).unwrap();
+            let term = sim.terms.gravity.as_ref().unwrap();
+            let mut full = vec![DVec3::ZERO; sim.bodies.len()];
+            term.accelerations(&sim.bodies, &mut full);
+            for i in 0..2 {
+                assert_eq!(sim.ws.grav_acc[i], full[i], "heavy body {i}, step {s}");
+            }
+            if (2..sim.bodies.len()).all(|i| sim.ws.grav_acc[i] == full[i]) {
+                current_at.push(s);
+            }
+        }
+        // Current on one step in k (the refresh), stale on the others.
+        assert!(current_at.len() >= 4, "refreshed at {current_at:?}");
+        assert!(
+            current_at.windows(2).all(|w| w[1] - w[0] == k as u64),
+            "refreshed at {current_at:?}"
+        );
+        // Without exact groups the heavy bodies' gravity is refreshed with the rest.
+        let mut plain = boulders_and_grains(k, vec![]);
+        plain.run(3).unwrap();
+        let mut full = vec![DVec3::ZERO; plain.bodies.len()];
+        plain
+            .terms
+            .gravity
+            .as_ref()
+            .unwrap()
+            .accelerations(&plain.bodies, &mut full);
+        assert_ne!(plain.ws.grav_acc[0], full[0]);
+    }
+
+    /// Splitting the sum into a refreshed and an exact part changes only its rounding.
+    #[test]
+    fn exact_groups_split_the_sum_without_changing_it() {
+        let sim = boulders_and_grains(1, vec![1]);
+        let mut whole = sim.terms.gravity.clone().unwrap();
+        whole.exact_groups.clear();
+        let split = sim.terms.gravity.as_ref().unwrap();
+        let n = sim.bodies.len();
+        let (mut a, mut b) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+        whole.accelerations(&sim.bodies, &mut a);
+        split.accelerations(&sim.bodies, &mut b);
+        for i in 0..n {
+            assert!(
+                (a[i] - b[i]).length() <= 1e-14 * a[i].length(),
+                "body {i}: {} vs {}",
+                a[i],
+                b[i]
+            );
+        }
+    }
+
+    /// The exact groups' sums (eight bodies a batch, and single bodies) give the same bits in
+    /// the AVX2 and the portable build, and agree with the N² kernel to rounding.
+    #[test]
+    fn exact_group_sums_agree_across_builds_and_with_the_kernel() {
+        let sim = boulders_and_grains(1, vec![1]);
+        let term = sim.terms.gravity.as_ref().unwrap();
+        let n = sim.bodies.len();
+        let exact = |portable: bool| {
+            PORTABLE_ONLY.store(portable, std::sync::atomic::Ordering::Relaxed);
+            let mut a = vec![DVec3::ZERO; n];
+            term.exact_accelerations(&sim.bodies, &mut a);
+            PORTABLE_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
+            a
+        };
+        let (simd, portable) = (exact(false), exact(true));
+        assert_eq!(simd, portable);
+        // Kernel: the heavy bodies' interactions only (pairs 1–0, 0–1, 1–1).
+        let mut kernel = term.clone();
+        kernel.exact_groups.clear();
+        kernel.interactions.retain(|&(t, s)| t == 1 || s == 1);
+        let mut k = vec![DVec3::ZERO; n];
+        kernel.accelerations(&sim.bodies, &mut k);
+        for i in 0..n {
+            assert!(k[i].length() > 0.0);
+            assert!(
+                (k[i] - simd[i]).length() <= 1e-14 * k[i].length(),
+                "body {i}: {} vs {}",
+                k[i],
+                simd[i]
+            );
+        }
+    }
+
+    /// A checkpoint taken between refreshes carries the refreshed part: the restored run
+    /// continues bit for bit.
+    #[test]
+    fn a_state_saved_between_gravity_refreshes_continues_bit_for_bit() {
+        let mut straight = boulders_and_grains(7, vec![1]);
+        straight.run(40).unwrap();
+        let mut first = boulders_and_grains(7, vec![1]);
+        first.run(10).unwrap();
+        let mut resumed = boulders_and_grains(7, vec![1]);
+        resumed.restore_state(first.save_state()).unwrap();
+        resumed.run(30).unwrap();
         assert_eq!(straight.save_state(), resumed.save_state());
     }
 

@@ -639,10 +639,15 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         let l = &large["gravity"];
         writeln!(
             md,
-            "Systems of at least {} grains use `[bridges.gravity_large]` (mode {}, refresh every {} steps); the same seeds of {} run with it (`.glarge`) vs the same reference:\n",
+            "Systems of at least {} grains use `[bridges.gravity_large]` (mode {}, refresh every {} steps{}); the same seeds of {} run with it (`.glarge`) vs the same reference:\n",
             l["min_grains"],
             l["mode"],
             l["refresh_every"],
+            if l["boulders_every_step"] == Value::Bool(true) {
+                " for grain–grain, the boulders' interactions every step"
+            } else {
+                ""
+            },
             g["system"].as_str().unwrap_or("?")
         )?;
         gravity_check_table(md, large)?;

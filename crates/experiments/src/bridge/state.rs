@@ -180,6 +180,9 @@ pub(crate) fn build_sim(
     let law = params.law(cs);
     let mut gravity = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, system.gravity.mode);
     gravity.refresh_every = system.gravity.refresh_every;
+    if system.gravity.boulders_every_step {
+        gravity.exact_groups = vec![BOULDER_GROUP];
+    }
     gravity.validate()?;
     let terms = BodyTerms {
         gravity: Some(gravity),

@@ -48,6 +48,10 @@ pub struct GravitySettings {
     pub mode: GravityMode,
     /// Recompute every k steps (1 = every step).
     pub refresh_every: u32,
+    /// Sum every interaction with a boulder (boulder–grain, grain–boulder, boulder–boulder)
+    /// directly at every step; `mode` and `refresh_every` then apply to grain–grain only.
+    #[serde(default)]
+    pub boulders_every_step: bool,
 }
 
 impl Default for GravitySettings {
@@ -55,6 +59,7 @@ impl Default for GravitySettings {
         Self {
             mode: GravityMode::Direct,
             refresh_every: 1,
+            boulders_every_step: false,
         }
     }
 }
