@@ -1504,12 +1504,16 @@ mod tests {
         let (mut a, mut b) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
         whole.accelerations(&sim.bodies, &mut a);
         split.accelerations(&sim.bodies, &mut b);
-        for i in 0..n {
+        assert_agree_to_rounding(&a, &b);
+    }
+
+    /// Every acceleration nonzero and equal to within 1e-14 of its length.
+    fn assert_agree_to_rounding(a: &[DVec3], b: &[DVec3]) {
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(x.length() > 0.0, "body {i} feels nothing");
             assert!(
-                (a[i] - b[i]).length() <= 1e-14 * a[i].length(),
-                "body {i}: {} vs {}",
-                a[i],
-                b[i]
+                (*x - *y).length() <= 1e-14 * x.length(),
+                "body {i}: {x} vs {y}"
             );
         }
     }
@@ -1536,15 +1540,7 @@ mod tests {
         kernel.interactions.retain(|&(t, s)| t == 1 || s == 1);
         let mut k = vec![DVec3::ZERO; n];
         kernel.accelerations(&sim.bodies, &mut k);
-        for i in 0..n {
-            assert!(k[i].length() > 0.0);
-            assert!(
-                (k[i] - simd[i]).length() <= 1e-14 * k[i].length(),
-                "body {i}: {} vs {}",
-                k[i],
-                simd[i]
-            );
-        }
+        assert_agree_to_rounding(&k, &simd);
     }
 
     /// A checkpoint taken between refreshes carries the refreshed part: the restored run
