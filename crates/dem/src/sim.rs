@@ -1327,6 +1327,22 @@ mod tests {
         assert_eq!(a, b);
     }
 
+    /// The tests' contact law: k_n = 5 N/m, γ_n = 10/s, Silbert's k_t = 2/7 k_n, γ_t = γ_n/2.
+    fn test_law(mu: f64) -> ContactLaw<LinearHistory, NoCohesion> {
+        ContactLaw {
+            normal: NormalSpringDashpot {
+                kn_n_m: 5.0,
+                gamma_n_per_s: 10.0,
+            },
+            tangential: LinearHistory {
+                kt_n_m: 10.0 / 7.0,
+                gamma_t_per_s: 5.0,
+                mu,
+            },
+            cohesion: NoCohesion,
+        }
+    }
+
     /// `speed`: the initial random velocities' range \[m/s\].
     fn jostling_sim(speed: f64) -> Simulation<LinearHistory, NoCohesion> {
         {
@@ -1344,18 +1360,7 @@ mod tests {
                 let v = DVec3::new(rnd(), rnd(), rnd()) * speed;
                 b.push_sphere(p, v, 0.01, 2000.0, 0, 0, Constraint::Free);
             }
-            let law = ContactLaw {
-                normal: NormalSpringDashpot {
-                    kn_n_m: 5.0,
-                    gamma_n_per_s: 10.0,
-                },
-                tangential: LinearHistory {
-                    kt_n_m: 10.0 / 7.0,
-                    gamma_t_per_s: 5.0,
-                    mu: 0.6,
-                },
-                cohesion: NoCohesion,
-            };
+            let law = test_law(0.6);
             let pbc = PeriodicBox {
                 lo: DVec3::splat(-0.00975),
                 hi: DVec3::splat(12.0 * 0.0195 - 0.00975),
@@ -1432,18 +1437,7 @@ mod tests {
             let v = DVec3::new(y - 1.5, 2.0 - x, z - 1.0) * 1e-3;
             b.push_sphere(p, v, 0.02, 3200.0, 0, 0, Constraint::Free);
         }
-        let law = ContactLaw {
-            normal: NormalSpringDashpot {
-                kn_n_m: 5.0,
-                gamma_n_per_s: 10.0,
-            },
-            tangential: LinearHistory {
-                kt_n_m: 10.0 / 7.0,
-                gamma_t_per_s: 5.0,
-                mu: 0.5,
-            },
-            cohesion: NoCohesion,
-        };
+        let law = test_law(0.5);
         let mut g = GravityTerm::all_pairs(&b, 6.674e-11, crate::GravityMode::Direct);
         g.refresh_every = refresh_every;
         g.exact_groups = exact_groups;
