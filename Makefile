@@ -24,6 +24,11 @@ stage: $(RUBBLE) ## one stage and what it needs: make stage S=<name> [PROFILE=qu
 list: $(RUBBLE) ## stages, dependencies, fresh/stale
 	@$(RUBBLE) list --profile $(PROFILE)
 
+# A CI build is cold and thrown away: incremental compilation only adds work there.
+ifdef CI
+export CARGO_INCREMENTAL ?= 0
+endif
+
 # INSTA_UPDATE=no: a changed snapshot fails the build until it is reviewed (cargo insta review).
 test: ## the whole test suite (what CI runs)
 	INSTA_UPDATE=no $(CARGO) test --workspace

@@ -73,7 +73,7 @@ fn stage_values_snapshots() {
             &RunOptions {
                 profile: "quick",
                 // The report's closure: the analytic side, the population and every quick-profile
-                // bridge simulation (about 4 minutes on 2 cores).
+                // bridge simulation (325 s on an idle 2-core 2.0 GHz Xeon).
                 targets: vec!["report".into()],
                 force: false,
                 jobs: 2,

@@ -40,8 +40,9 @@ fn law_fric(kn: f64, gn: f64, mu: f64) -> ContactLaw<LinearHistory, NoCohesion> 
 /// m_eff δ̈ + m_eff γ_n δ̇ + k δ = 0 ⇒ δ(t) = (v0/ω_d) e^{−γ_n t/2} sin ω_d t with
 /// ω_d = √(k/m_eff − γ_n²/4). The contact ends at δ = 0, t_c = π/ω_d, where
 /// δ̇ = −v0 e^{−γ_n π/(2 ω_d)}, hence e = exp(−γ_n π/(2 ω_d)).
-#[test]
-fn head_on_restitution_and_contact_time() {
+/// One head-on collision of two 1 cm grains (k_n 5 N/m, γ_n 10 1/s, 5 mm/s each) with
+/// dt = t_c / `steps_per_contact`: the measured (e, t_c) and the exact ones.
+fn head_on(steps_per_contact: f64) -> ((f64, f64), (f64, f64)) {
     let r = 0.01;
     let (kn, gn) = (5.0, 10.0);
     let m = sphere_mass(r);
@@ -70,7 +71,7 @@ fn head_on_restitution_and_contact_time() {
         0,
         Constraint::Free,
     );
-    let dt = tc_exact / 4000.0;
+    let dt = tc_exact / steps_per_contact;
     let mut sim = Simulation::new(
         b,
         law_nt(kn, gn),
@@ -102,6 +103,12 @@ fn head_on_restitution_and_contact_time() {
     let v_rel_after = (sim.bodies.vel[1] - sim.bodies.vel[0]).x;
     let e = v_rel_after / (2.0 * v0);
     let tc = t_out.unwrap() - t_in.unwrap();
+    ((e, e_exact), (tc, tc_exact))
+}
+
+#[test]
+fn head_on_restitution_and_contact_time() {
+    let ((e, e_exact), (tc, tc_exact)) = head_on(4000.0);
     assert!(
         ((e - e_exact) / e_exact).abs() < 1e-3,
         "e = {e}, exact {e_exact}"
@@ -110,6 +117,31 @@ fn head_on_restitution_and_contact_time() {
         ((tc - tc_exact) / tc_exact).abs() < 1e-3,
         "t_c = {tc}, exact {tc_exact}"
     );
+}
+
+/// What accuracy costs: the run time is proportional to `steps_per_contact`, and the error is
+/// first order in dt. The dashpot force m_eff γ_n v_n switches on (and off) inside a step, so up
+/// to about half a step's damping impulse is missed or added at each end: the restitution error is
+/// bounded by γ_n dt (measured: 5.0 / 2.7 / 1.3 / 0.52 / 0.17 % at 10 / 25 / 50 / 100 / 400
+/// steps, against bounds of 11.7 / 4.7 / 2.3 / 1.2 / 0.29 %), and the contact time is off by less
+/// than one step.
+#[test]
+fn restitution_error_is_first_order_in_the_time_step() {
+    let gn = 10.0;
+    for n in [10.0, 25.0, 50.0, 100.0, 400.0] {
+        let ((e, e_exact), (tc, tc_exact)) = head_on(n);
+        let dt = tc_exact / n;
+        let (e_err, tc_err) = ((e - e_exact) / e_exact, (tc - tc_exact) / tc_exact);
+        eprintln!("{n:>4} steps per contact: e error {e_err:+.2e}, t_c error {tc_err:+.2e}");
+        assert!(
+            e_err.abs() <= gn * dt,
+            "{n} steps: e error {e_err:e} > γ_n dt"
+        );
+        assert!(
+            tc_err.abs() <= 1.0 / n,
+            "{n} steps: t_c error {tc_err:e} > 1 step"
+        );
+    }
 }
 
 /// Undamped frictionless dense packing in a periodic box: velocity Verlet conserves
