@@ -5,8 +5,8 @@ use rubble_experiments::bridge::*;
 
 // Formerly ignored: a 120-grain 5 cm bridge did not reach E_r < 1e-6 within 8000 s (its collapse
 // from the boulders' mid-plane is slow) and necked to the periodic-image limit. The quick L1 2–3
-// system settles (6279 s simulated, ~13 s wall on one core since the loop runs on a rayon worker)
-// and breaks, so the test uses it, with the quick profile's gravity refresh and 8000 s guard.
+// system settles (3698 s simulated at 25 steps per contact) and breaks, so the test uses it, with
+// the 8000 s guard. The whole test takes 14 s on a 2.0 GHz Xeon core (58 s at 50 steps).
 #[test]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     let mut sys = BridgeSystem::paper(1, 0.02, 0.03, true, 1)
@@ -16,7 +16,11 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
         })
         .unwrap();
     sys.gravity.refresh_every = 20;
-    let p = ContactParams::paper_default();
+    // 25 steps per contact as in the quick profile (configs/profiles/quick.toml says why).
+    let p = ContactParams {
+        steps_per_contact: 25.0,
+        ..ContactParams::paper_default()
+    };
     let opts = SettleOptions {
         max_time_s: 8000.0,
         ..SettleOptions::quick()
