@@ -104,7 +104,7 @@ fn analytic_stages(bridges_enabled: bool) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            4, // v4: says when the large-system gravity sums the boulders every step
+            5, // v5: names the time step (steps per contact) of the profile's simulations
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,

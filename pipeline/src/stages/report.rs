@@ -102,7 +102,8 @@ pub fn params(config: &Config) -> Value {
             json!({"expected": e, "profile": config.profile_name,
                    "bridges_enabled": b.enabled,
                    "bridges": {"fidelity": b.fidelity, "seeds": b.seeds,
-                               "quick_grains_per_layer": b.quick_grains_per_layer}})
+                               "quick_grains_per_layer": b.quick_grains_per_layer,
+                               "steps_per_contact": b.contact.steps_per_contact}})
         }
         Err(e) => json!({"error": format!("{e:#}")}),
     }
@@ -207,14 +208,16 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     let bp = &input.params["bridges"];
     let sim_source = if bp["fidelity"] == "paper" {
         format!(
-            "sim: {profile} profile, paper grain counts, {} seed(s)",
-            bp["seeds"].as_array().map_or(0, Vec::len)
+            "sim: {profile} profile, paper grain counts, {} seed(s), dt = t_c/{}",
+            bp["seeds"].as_array().map_or(0, Vec::len),
+            bp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
         )
     } else {
         format!(
-            "sim: {profile} profile, {} grains per layer (reduced), {} seed(s)",
+            "sim: {profile} profile, {} grains per layer (reduced), {} seed(s), dt = t_c/{}",
             bp["quick_grains_per_layer"],
-            bp["seeds"].as_array().map_or(0, Vec::len)
+            bp["seeds"].as_array().map_or(0, Vec::len),
+            bp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
         )
     };
     if !bridges_run {
