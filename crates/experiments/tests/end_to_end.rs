@@ -5,8 +5,9 @@ use rubble_experiments::bridge::*;
 
 // Formerly ignored: a 120-grain 5 cm bridge did not reach E_r < 1e-6 within 8000 s (its collapse
 // from the boulders' mid-plane is slow) and necked to the periodic-image limit. The quick L1 2–3
-// system settles (3698 s simulated at 25 steps per contact) and breaks, so the test uses it, with
-// the 8000 s guard. The whole test takes 14 s on a 2.0 GHz Xeon core (58 s at 50 steps).
+// system settles (6778 s simulated at 25 steps per contact with the profiles' two-rate gravity;
+// 3698 s with all pairs refreshed every 20 steps) and breaks, so the test uses it, with the 8000 s
+// guard. The whole test takes 27 s on a 2.0 GHz Xeon core (14 s with the old gravity).
 #[test]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     let mut sys = BridgeSystem::paper(1, 0.02, 0.03, true, 1)
@@ -15,7 +16,10 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
             grains_per_layer: 60,
         })
         .unwrap();
-    sys.gravity.refresh_every = 20;
+    // The profiles' two-rate gravity (configs/profiles/quick.toml, [bridges.gravity]): direct
+    // sums, the boulders' interactions every step and grain–grain every 200 steps.
+    sys.gravity.refresh_every = 200;
+    sys.gravity.boulders_every_step = true;
     // 25 steps per contact as in the quick profile (configs/profiles/quick.toml says why).
     let p = ContactParams {
         steps_per_contact: 25.0,
