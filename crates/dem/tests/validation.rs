@@ -36,13 +36,14 @@ fn law_fric(kn: f64, gn: f64, mu: f64) -> ContactLaw<LinearHistory, NoCohesion> 
     }
 }
 
+/// γ_n of the head-on pair (the first-order error bound below is γ_n dt).
+const HEAD_ON_GAMMA_N_PER_S: f64 = 10.0;
+
 /// Head-on collision of two equal spheres, LAMMPS convention F_n = k δ − m_eff γ_n δ̇:
 /// m_eff δ̈ + m_eff γ_n δ̇ + k δ = 0 ⇒ δ(t) = (v0/ω_d) e^{−γ_n t/2} sin ω_d t with
 /// ω_d = √(k/m_eff − γ_n²/4). The contact ends at δ = 0, t_c = π/ω_d, where
 /// δ̇ = −v0 e^{−γ_n π/(2 ω_d)}, hence e = exp(−γ_n π/(2 ω_d)).
-/// γ_n of the head-on pair (the first-order error bound below is γ_n dt).
-const HEAD_ON_GAMMA_N_PER_S: f64 = 10.0;
-
+///
 /// One head-on collision of two 1 cm grains (k_n 5 N/m, γ_n 10 1/s, 5 mm/s each) with
 /// dt = t_c / `steps_per_contact`: the measured (e, t_c) and the exact ones.
 fn head_on(steps_per_contact: f64) -> ((f64, f64), (f64, f64)) {
