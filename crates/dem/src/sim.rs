@@ -1345,38 +1345,46 @@ mod tests {
 
     /// `speed`: the initial random velocities' range \[m/s\].
     fn jostling_sim(speed: f64) -> Simulation<LinearHistory, NoCohesion> {
-        {
-            let mut b = Bodies::new();
-            let mut s: u64 = 12345;
-            let mut rnd = || {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            };
-            for k in 0..1728 {
-                let (x, y, z) = (k % 12, (k / 12) % 12, k / 144);
-                let p = DVec3::new(x as f64, y as f64, z as f64) * 0.0195;
-                let v = DVec3::new(rnd(), rnd(), rnd()) * speed;
-                b.push_sphere(p, v, 0.01, 2000.0, 0, 0, Constraint::Free);
-            }
-            let law = test_law(0.6);
-            let pbc = PeriodicBox {
-                lo: DVec3::splat(-0.00975),
-                hi: DVec3::splat(12.0 * 0.0195 - 0.00975),
-                periodic: [true; 3],
-            };
-            Simulation::new(
-                b,
-                law,
-                vec![],
-                BodyTerms::default(),
-                Some(pbc),
-                Some(2e-3),
-                0.003,
-            )
-            .unwrap()
+        jostling_lattice(speed, 0.0195, 0.003)
+    }
+
+    /// 12³ spheres of radius 0.01 m on a periodic cubic lattice of `spacing_m` (below 0.02 they
+    /// start pressed together, above it as a gas whose grains collide, part and collide again),
+    /// with a Verlet skin of `skin_m`.
+    fn jostling_lattice(
+        speed: f64,
+        spacing_m: f64,
+        skin_m: f64,
+    ) -> Simulation<LinearHistory, NoCohesion> {
+        let mut b = Bodies::new();
+        let mut s: u64 = 12345;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..1728 {
+            let (x, y, z) = (k % 12, (k / 12) % 12, k / 144);
+            let p = DVec3::new(x as f64, y as f64, z as f64) * spacing_m;
+            let v = DVec3::new(rnd(), rnd(), rnd()) * speed;
+            b.push_sphere(p, v, 0.01, 2000.0, 0, 0, Constraint::Free);
         }
+        let pbc = PeriodicBox {
+            lo: DVec3::splat(-0.5 * spacing_m),
+            hi: DVec3::splat(11.5 * spacing_m),
+            periodic: [true; 3],
+        };
+        Simulation::new(
+            b,
+            test_law(0.6),
+            vec![],
+            BodyTerms::default(),
+            Some(pbc),
+            Some(2e-3),
+            skin_m,
+        )
+        .unwrap()
     }
 
     fn bits(sim: &Simulation<LinearHistory, NoCohesion>) -> Vec<u64> {
@@ -1387,6 +1395,36 @@ mod tests {
             .chain(&sim.bodies.vel)
             .flat_map(|v| v.to_array().map(f64::to_bits))
             .collect()
+    }
+
+    /// The skin decides only which non-interacting pairs are listed and when the list is rebuilt:
+    /// listed pairs out of reach add nothing and reset their shear, and pairs are summed in (i, j)
+    /// order, so no bit of the state may depend on it. (The skin is still in the stages' cache
+    /// keys; this test is what would let a faster skin keep them.)
+    #[test]
+    fn the_verlet_skin_changes_no_bit_of_the_state() {
+        let run = |skin_m: f64| {
+            let mut sim = jostling_lattice(0.3, 0.03, skin_m);
+            sim.run(600).unwrap();
+            (bits(&sim), sim.ws.nlist.builds)
+        };
+        let (thin, medium, thick) = (run(0.001), run(0.003), run(0.008));
+        // Otherwise the lists would not differ and the test would prove nothing.
+        assert!(
+            thin.1 > medium.1 && medium.1 > thick.1,
+            "list builds for skins 1, 3, 8 mm: {}, {}, {}",
+            thin.1,
+            medium.1,
+            thick.1
+        );
+        assert!(
+            thin.0 == medium.0,
+            "skin 1 mm and 3 mm give different states"
+        );
+        assert!(
+            thick.0 == medium.0,
+            "skin 8 mm and 3 mm give different states"
+        );
     }
 
     /// A run saved half way and restored into a freshly built simulation ends with the same
