@@ -1372,7 +1372,7 @@ mod tests {
         }
         let pbc = PeriodicBox {
             lo: DVec3::splat(-0.5 * spacing_m),
-            hi: DVec3::splat(11.5 * spacing_m),
+            hi: DVec3::splat(12.0 * spacing_m - 0.5 * spacing_m),
             periodic: [true; 3],
         };
         Simulation::new(
