@@ -278,10 +278,99 @@ impl Cache {
         write_atomic(&path, &serde_json::to_vec_pretty(inputs)?)
     }
 
+    /// Every (stage, key) that has an entry file, sorted; whether each is trustworthy is
+    /// [`Cache::load_entry`]'s call.
+    pub fn entry_keys(&self) -> Result<Vec<(String, String)>> {
+        let mut out = vec![];
+        for (stage, path) in subdirs(&self.root.join("entries"))? {
+            for f in fs::read_dir(&path).with_context(|| format!("reading {}", path.display()))? {
+                let name = f?.file_name().to_string_lossy().into_owned();
+                if let Some(key) = name.strip_suffix(".json").filter(|k| !k.starts_with('.')) {
+                    out.push((stage.clone(), key.to_string()));
+                }
+            }
+        }
+        out.sort();
+        Ok(out)
+    }
+
+    /// The entry file of (stage, key) as recorded, or `None` when there is none; unverified.
+    pub fn read_entry(&self, stage: &str, key: &str) -> Result<Option<Entry>> {
+        let path = self.entry_path(stage, key);
+        match fs::read(&path) {
+            Ok(bytes) => {
+                Ok(Some(serde_json::from_slice(&bytes).with_context(|| {
+                    format!("{}: not a cache entry", path.display())
+                })?))
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+        }
+    }
+
+    /// Stores an entry made elsewhere (an imported bundle): `objects` must hold every output the
+    /// entry names, and every hash must match; objects are written before the entry, as in
+    /// [`Cache::store_entry`]. Does not move any `last` pointer: no run of this cache used it yet.
+    pub fn put_foreign_entry(
+        &self,
+        entry: &Entry,
+        objects: &BTreeMap<String, Vec<u8>>,
+    ) -> Result<()> {
+        anyhow::ensure!(
+            entry.inputs.key() == entry.key,
+            "entry of `{}` records key {} but its inputs hash to {}",
+            entry.inputs.stage,
+            entry.key,
+            entry.inputs.key()
+        );
+        for (name, hash) in &entry.outputs {
+            let bytes = objects
+                .get(hash)
+                .with_context(|| format!("output `{name}` ({hash}) is missing"))?;
+            anyhow::ensure!(
+                sha256_hex(bytes) == *hash,
+                "output `{name}` does not match its recorded sha256 {hash}"
+            );
+            self.put_object(bytes)?;
+        }
+        let json = serde_json::to_vec_pretty(entry)?;
+        write_atomic(&self.entry_path(&entry.inputs.stage, &entry.key), &json)
+    }
+
+    /// Every scratch folder, as (stage, key, path), sorted.
+    pub fn scratch_dirs(&self) -> Result<Vec<(String, String, PathBuf)>> {
+        let mut out = vec![];
+        for (stage, path) in subdirs(&self.root.join("partial"))? {
+            for (key, dir) in subdirs(&path)? {
+                out.push((stage.clone(), key, dir));
+            }
+        }
+        out.sort();
+        Ok(out)
+    }
+
     pub fn last_inputs(&self, profile: &str, stage: &str) -> Option<KeyInputs> {
         let bytes = fs::read(self.last_path(profile, stage)).ok()?;
         serde_json::from_slice(&bytes).ok()
     }
+}
+
+/// The sub-folders of `dir` as (name, path); none when `dir` does not exist.
+fn subdirs(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    let rd = match fs::read_dir(dir) {
+        Ok(rd) => rd,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![]),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", dir.display())),
+    };
+    let mut out = vec![];
+    for d in rd {
+        let d = d?;
+        if d.file_type()?.is_dir() {
+            out.push((d.file_name().to_string_lossy().into_owned(), d.path()));
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 /// Writes `bytes` to `path` so that readers see the old file or the complete new one: temp file in

@@ -103,6 +103,11 @@ enum Command {
         #[arg(long, default_value = "../shared/bench")]
         shared_bench: PathBuf,
     },
+    /// Move cache contents between machines: finished stage runs and checkpoints as bundles.
+    Cache {
+        #[command(subcommand)]
+        command: CacheCommand,
+    },
     /// Delete the cache (and with --outputs the output folder).
     Clean {
         #[arg(long)]
@@ -122,6 +127,20 @@ enum SceneCommand {
         #[arg(long, default_value_t = default_jobs())]
         threads: usize,
     },
+}
+
+#[derive(Subcommand)]
+enum CacheCommand {
+    /// Write every finished stage run in the cache, and the checkpoints of runs in progress, to
+    /// DIR: one gzip'd tar each (DIR/entries/<stage>/<key>.tar.gz, DIR/partial/<stage>/<key>.tar.gz).
+    /// Unchanged bundles are not rewritten; a checkpoint bundle is deleted once its stage's entry
+    /// bundle exists. Only reads the cache, so it can run beside `rubble run`.
+    Export { dir: PathBuf },
+    /// Load the bundles in DIR into the cache, verifying every sha256 and every key. Never
+    /// replaces anything: entries already here are kept, and a checkpoint is loaded only where
+    /// this cache has neither the finished stage nor a checkpoint of its own. `rubble run` then
+    /// reuses the entries and resumes from the checkpoints as if they had been made here.
+    Import { dir: PathBuf },
 }
 
 fn default_jobs() -> usize {
@@ -340,6 +359,44 @@ fn real_main() -> Result<ExitCode> {
             })?;
             bar.finish_and_clear();
             println!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Cache {
+            command: CacheCommand::Export { dir },
+        } => {
+            let cache = Cache::open(&cache_dir)?;
+            let r = rubble_pipeline::bundle::export(&cache, &dir)?;
+            eprintln!(
+                "{}: {} entry bundles written, {} unchanged; {} checkpoint bundles written, {} unchanged, {} removed (finished)",
+                dir.display(), r.entries_written, r.entries_unchanged, r.partials_written,
+                r.partials_unchanged, r.partials_removed
+            );
+            for s in &r.skipped {
+                eprintln!("  left out {s}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Cache {
+            command: CacheCommand::Import { dir },
+        } => {
+            let cache = Cache::open(&cache_dir)?;
+            let _lock = cache.lock(|| {
+                eprintln!(
+                    "waiting for another rubble run to release {}",
+                    cache_dir.display()
+                )
+            })?;
+            let r = rubble_pipeline::bundle::import(&cache, &dir)?;
+            eprintln!(
+                "{}: {} entries imported, {} already here; {} checkpoints imported",
+                dir.display(),
+                r.entries_imported,
+                r.entries_present,
+                r.partials_imported
+            );
+            for s in &r.partials_skipped {
+                eprintln!("  checkpoint not imported: {s}");
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Clean { outputs, out } => {

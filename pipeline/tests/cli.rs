@@ -415,3 +415,46 @@ fn a_killed_settle_resumes_from_its_checkpoint_to_the_same_bytes() {
         "checkpoints are removed once the entry is stored"
     );
 }
+
+#[test]
+fn exported_bundles_make_another_cache_fresh_with_the_same_outputs() {
+    let a = scratch(true);
+    let ran = rubble(a.path(), &["run", "--profile", "quick", "report"]);
+    assert!(ran.status.success(), "{}", stderr(&ran));
+    let bundles = tempfile::tempdir().unwrap();
+    let dir = bundles.path().to_str().unwrap();
+    let o = rubble(a.path(), &["cache", "export", dir]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("entry bundles written, 0 unchanged"),
+        "{}",
+        stderr(&o)
+    );
+
+    let b = scratch(true);
+    let o = rubble(b.path(), &["cache", "import", dir]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("entries imported, 0 already here"),
+        "{}",
+        stderr(&o)
+    );
+    let o = rubble(b.path(), &["run", "--profile", "quick", "report"]);
+    assert!(stderr(&o).contains("nothing to do"), "{}", stderr(&o));
+    let outputs = |root: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+        let out = root.join("out");
+        snapshot_tree(&out)
+            .into_iter()
+            .map(|(p, bytes)| (p.strip_prefix(&out).unwrap().to_path_buf(), bytes))
+            .collect()
+    };
+    assert_eq!(outputs(a.path()), outputs(b.path()));
+
+    // Re-exporting an unchanged cache rewrites nothing.
+    let o = rubble(a.path(), &["cache", "export", dir]);
+    assert!(
+        stderr(&o).contains(" 0 entry bundles written"),
+        "{}",
+        stderr(&o)
+    );
+}
