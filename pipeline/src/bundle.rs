@@ -57,11 +57,16 @@ struct PartialHeader {
     key: String,
 }
 
-/// Writes one bundle per valid entry and per scratch folder of `cache` under `dir`.
-/// Reads the cache only, so it may run beside a `rubble run` (every cache write is atomic).
-pub fn export(cache: &Cache, dir: &Path) -> Result<ExportReport> {
+/// Writes one bundle per valid entry and per scratch folder of `cache` under `dir`, for the stages
+/// whose id starts with one of `prefixes` (all stages when it is empty). Reads the cache only, so
+/// it may run beside a `rubble run` (every cache write is atomic).
+pub fn export(cache: &Cache, dir: &Path, prefixes: &[String]) -> Result<ExportReport> {
+    let wanted = |stage: &str| prefixes.is_empty() || prefixes.iter().any(|p| stage.starts_with(p));
     let mut report = ExportReport::default();
     for (stage, key) in cache.entry_keys()? {
+        if !wanted(&stage) {
+            continue;
+        }
         let Some(entry) = cache.read_entry(&stage, &key)? else {
             continue;
         };
@@ -92,7 +97,7 @@ pub fn export(cache: &Cache, dir: &Path) -> Result<ExportReport> {
         }
     }
     for (stage, key, scratch) in cache.scratch_dirs()? {
-        if cache.read_entry(&stage, &key)?.is_some() {
+        if !wanted(&stage) || cache.read_entry(&stage, &key)?.is_some() {
             continue; // finished: the entry bundle carries it
         }
         let header = PartialHeader {
@@ -357,7 +362,7 @@ mod tests {
     fn a_bundle_round_trip_restores_entries_and_checkpoints() {
         let (_src_dir, src, a, b) = source();
         let bundles = tempfile::tempdir().unwrap();
-        let r = export(&src, bundles.path()).unwrap();
+        let r = export(&src, bundles.path(), &[]).unwrap();
         assert_eq!((r.entries_written, r.partials_written), (1, 1));
 
         let dst_dir = tempfile::tempdir().unwrap();
@@ -391,10 +396,10 @@ mod tests {
     fn export_is_byte_stable_and_drops_checkpoints_once_finished() {
         let (_src_dir, src, _a, b) = source();
         let bundles = tempfile::tempdir().unwrap();
-        export(&src, bundles.path()).unwrap();
+        export(&src, bundles.path(), &[]).unwrap();
         let path = entry_bundle_path(bundles.path(), "settle.a", &inputs("settle.a", 1).key());
         let first = fs::read(&path).unwrap();
-        let r = export(&src, bundles.path()).unwrap();
+        let r = export(&src, bundles.path(), &[]).unwrap();
         assert_eq!((r.entries_unchanged, r.partials_unchanged), (1, 1));
         assert_eq!(fs::read(&path).unwrap(), first);
 
@@ -402,16 +407,26 @@ mod tests {
         let mut out = BTreeMap::new();
         out.insert("values.json".to_string(), b"{}".to_vec());
         src.store_entry("paper", b.clone(), &out, 1.0).unwrap();
-        let r = export(&src, bundles.path()).unwrap();
+        let r = export(&src, bundles.path(), &[]).unwrap();
         assert_eq!((r.entries_written, r.partials_removed), (1, 1));
         assert!(!partial_bundle_path(bundles.path(), "settle.b", &b.key()).exists());
+    }
+
+    #[test]
+    fn prefixes_select_the_stages_exported() {
+        let (_src_dir, src, _a, _b) = source();
+        let bundles = tempfile::tempdir().unwrap();
+        let r = export(&src, bundles.path(), &["settle.b".into()]).unwrap();
+        assert_eq!((r.entries_written, r.partials_written), (0, 1));
+        let r = export(&src, bundles.path(), &["pull.".into()]).unwrap();
+        assert_eq!(r, ExportReport::default());
     }
 
     #[test]
     fn a_tampered_bundle_is_refused_with_its_path() {
         let (_src_dir, src, a, _b) = source();
         let bundles = tempfile::tempdir().unwrap();
-        export(&src, bundles.path()).unwrap();
+        export(&src, bundles.path(), &[]).unwrap();
         let path = entry_bundle_path(bundles.path(), "settle.a", &a.key());
         let mut files = unpack(&path).unwrap();
         let entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();
@@ -433,7 +448,7 @@ mod tests {
     fn an_entry_whose_inputs_do_not_hash_to_its_key_is_refused() {
         let (_src_dir, src, a, _b) = source();
         let bundles = tempfile::tempdir().unwrap();
-        export(&src, bundles.path()).unwrap();
+        export(&src, bundles.path(), &[]).unwrap();
         let path = entry_bundle_path(bundles.path(), "settle.a", &a.key());
         let mut files = unpack(&path).unwrap();
         let mut entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();

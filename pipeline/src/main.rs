@@ -135,7 +135,12 @@ enum CacheCommand {
     /// DIR: one gzip'd tar each (DIR/entries/<stage>/<key>.tar.gz, DIR/partial/<stage>/<key>.tar.gz).
     /// Unchanged bundles are not rewritten; a checkpoint bundle is deleted once its stage's entry
     /// bundle exists. Only reads the cache, so it can run beside `rubble run`.
-    Export { dir: PathBuf },
+    Export {
+        dir: PathBuf,
+        /// Only stages whose id starts with PREFIX (repeatable; e.g. `--only settle. --only pull.`).
+        #[arg(long, value_name = "PREFIX")]
+        only: Vec<String>,
+    },
     /// Load the bundles in DIR into the cache, verifying every sha256 and every key. Never
     /// replaces anything: entries already here are kept, and a checkpoint is loaded only where
     /// this cache has neither the finished stage nor a checkpoint of its own. `rubble run` then
@@ -362,10 +367,10 @@ fn real_main() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Cache {
-            command: CacheCommand::Export { dir },
+            command: CacheCommand::Export { dir, only },
         } => {
             let cache = Cache::open(&cache_dir)?;
-            let r = rubble_pipeline::bundle::export(&cache, &dir)?;
+            let r = rubble_pipeline::bundle::export(&cache, &dir, &only)?;
             eprintln!(
                 "{}: {} entry bundles written, {} unchanged; {} checkpoint bundles written, {} unchanged, {} removed (finished)",
                 dir.display(), r.entries_written, r.entries_unchanged, r.partials_written,
