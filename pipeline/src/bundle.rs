@@ -21,7 +21,7 @@
 //! - the pipeline never reads a bundle folder by itself: `make paper` computes from first
 //!   principles unless someone imports on purpose.
 
-use crate::cache::{sha256_hex, write_atomic, Cache, Entry, EntryState};
+use crate::cache::{sha256_hex, subdirs, write_atomic, Cache, Entry, EntryState};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -242,16 +242,8 @@ fn partial_bundle_path(dir: &Path, stage: &str, key: &str) -> PathBuf {
 /// The bundles `<root>/<stage>/<key>.tar.gz`, sorted, as (stage, key, path).
 fn bundles(root: &Path) -> Result<Vec<(String, String, PathBuf)>> {
     let mut out = vec![];
-    let Ok(stages) = fs::read_dir(root) else {
-        return Ok(out);
-    };
-    for s in stages {
-        let s = s?;
-        if !s.file_type()?.is_dir() {
-            continue;
-        }
-        let stage = s.file_name().to_string_lossy().into_owned();
-        for f in fs::read_dir(s.path())? {
+    for (stage, dir) in subdirs(root)? {
+        for f in fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))? {
             let f = f?;
             let name = f.file_name().to_string_lossy().into_owned();
             if let Some(key) = name.strip_suffix(".tar.gz").filter(|k| !k.starts_with('.')) {

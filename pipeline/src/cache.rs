@@ -356,7 +356,7 @@ impl Cache {
 }
 
 /// The sub-folders of `dir` as (name, path); none when `dir` does not exist.
-fn subdirs(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+pub(crate) fn subdirs(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     let rd = match fs::read_dir(dir) {
         Ok(rd) => rd,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![]),
