@@ -154,21 +154,8 @@ pub fn import(cache: &Cache, dir: &Path) -> Result<ImportReport> {
     let mut report = ImportReport::default();
     for (stage, key, path) in entries {
         let what = || format!("bundle {}", path.display());
-        let mut files = unpack(&path).with_context(what)?;
-        let entry: Entry = serde_json::from_slice(
-            &files
-                .remove("entry.json")
-                .with_context(|| format!("{}: no entry.json", what()))?,
-        )
-        .with_context(|| format!("{}: entry.json is not a cache entry", what()))?;
-        if entry.inputs.stage != stage || entry.key != key {
-            bail!(
-                "{}: holds stage `{}` key {}, not what its path says",
-                what(),
-                entry.inputs.stage,
-                entry.key
-            );
-        }
+        let (entry, files): (Entry, _) = open_bundle(&path, "entry.json").with_context(what)?;
+        same_names(&stage, &key, &entry.inputs.stage, &entry.key).with_context(what)?;
         if let EntryState::Valid(_) = cache.load_entry(&entry.inputs) {
             report.entries_present += 1;
             continue;
@@ -184,21 +171,9 @@ pub fn import(cache: &Cache, dir: &Path) -> Result<ImportReport> {
     }
     for (stage, key, path) in partials {
         let what = || format!("bundle {}", path.display());
-        let mut files = unpack(&path).with_context(what)?;
-        let header: PartialHeader = serde_json::from_slice(
-            &files
-                .remove("partial.json")
-                .with_context(|| format!("{}: no partial.json", what()))?,
-        )
-        .with_context(|| format!("{}: unreadable partial.json", what()))?;
-        if header.stage != stage || header.key != key {
-            bail!(
-                "{}: holds stage `{}` key {}, not what its path says",
-                what(),
-                header.stage,
-                header.key
-            );
-        }
+        let (header, files): (PartialHeader, _) =
+            open_bundle(&path, "partial.json").with_context(what)?;
+        same_names(&stage, &key, &header.stage, &header.key).with_context(what)?;
         let scratch = cache.scratch_dir(&stage, &key);
         if cache.read_entry(&stage, &key)?.is_some() {
             report
@@ -225,6 +200,28 @@ pub fn import(cache: &Cache, dir: &Path) -> Result<ImportReport> {
         report.partials_imported += 1;
     }
     Ok(report)
+}
+
+/// A bundle's header member `header` (entry.json or partial.json), parsed, and its other members.
+fn open_bundle<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    header: &str,
+) -> Result<(T, BTreeMap<String, Vec<u8>>)> {
+    let mut files = unpack(path)?;
+    let bytes = files
+        .remove(header)
+        .with_context(|| format!("no {header}"))?;
+    let parsed = serde_json::from_slice(&bytes).with_context(|| format!("unreadable {header}"))?;
+    Ok((parsed, files))
+}
+
+/// A bundle must hold the stage and key its path names: a renamed file would otherwise put a
+/// checkpoint where another key's run would find it.
+fn same_names(stage: &str, key: &str, held_stage: &str, held_key: &str) -> Result<()> {
+    if held_stage != stage || held_key != key {
+        bail!("holds stage `{held_stage}` key {held_key}, not what its path says");
+    }
+    Ok(())
 }
 
 fn entry_bundle_path(dir: &Path, stage: &str, key: &str) -> PathBuf {
@@ -453,6 +450,20 @@ mod tests {
         let err = format!("{:#}", import(&dst, bundles.path()).unwrap_err());
         assert!(err.contains("inputs hash to"), "{err}");
         assert!(dst.entry_keys().unwrap().is_empty());
+    }
+
+    #[test]
+    fn a_bundle_filed_under_another_key_is_refused() {
+        let (_src_dir, src, a, _b) = source();
+        let bundles = tempfile::tempdir().unwrap();
+        export(&src, bundles.path(), &[]).unwrap();
+        let path = entry_bundle_path(bundles.path(), "settle.a", &a.key());
+        let other = entry_bundle_path(bundles.path(), "settle.a", &"0".repeat(64));
+        fs::rename(&path, &other).unwrap();
+        let dst_dir = tempfile::tempdir().unwrap();
+        let dst = Cache::open(dst_dir.path()).unwrap();
+        let err = format!("{:#}", import(&dst, bundles.path()).unwrap_err());
+        assert!(err.contains("not what its path says"), "{err}");
     }
 
     #[test]

@@ -148,6 +148,16 @@ enum CacheCommand {
     Import { dir: PathBuf },
 }
 
+/// The cache lock, saying so when another `rubble run` holds it and this one waits.
+fn lock_or_wait(cache: &Cache) -> Result<rubble_pipeline::cache::CacheLock> {
+    cache.lock(|| {
+        eprintln!(
+            "waiting for another rubble run to release {}",
+            cache.root().display()
+        )
+    })
+}
+
 fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
@@ -213,12 +223,7 @@ fn real_main() -> Result<ExitCode> {
             dag.closure(&targets)?;
             let resolver = ManifestResolver::new(&config)?;
             let cache = Cache::open(&cache_dir)?;
-            let _lock = cache.lock(|| {
-                eprintln!(
-                    "waiting for another rubble run to release {}",
-                    cache_dir.display()
-                )
-            })?;
+            let _lock = lock_or_wait(&cache)?;
             let out_dir = root.join(&out).join(&profile);
             let report = dag.run(
                 &config,
@@ -385,12 +390,7 @@ fn real_main() -> Result<ExitCode> {
             command: CacheCommand::Import { dir },
         } => {
             let cache = Cache::open(&cache_dir)?;
-            let _lock = cache.lock(|| {
-                eprintln!(
-                    "waiting for another rubble run to release {}",
-                    cache_dir.display()
-                )
-            })?;
+            let _lock = lock_or_wait(&cache)?;
             let r = rubble_pipeline::bundle::import(&cache, &dir)?;
             eprintln!(
                 "{}: {} entries imported, {} already here; {} checkpoints imported",
