@@ -135,6 +135,9 @@ pub fn export(cache: &Cache, dir: &Path, prefixes: &[String]) -> Result<ExportRe
     for (stage, key, path) in bundles(&dir.join("partial"))? {
         if entry_bundle_path(dir, &stage, &key).is_file() {
             fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+            if let Some(stage_dir) = path.parent() {
+                let _ = fs::remove_dir(stage_dir); // only if that was its last checkpoint
+            }
             report.partials_removed += 1;
         }
     }
@@ -398,7 +401,7 @@ mod tests {
         src.store_entry("paper", b.clone(), &out, 1.0).unwrap();
         let r = export(&src, bundles.path(), &[]).unwrap();
         assert_eq!((r.entries_written, r.partials_removed), (1, 1));
-        assert!(!partial_bundle_path(bundles.path(), "settle.b", &b.key()).exists());
+        assert!(!bundles.path().join("partial/settle.b").exists());
     }
 
     #[test]
