@@ -414,45 +414,46 @@ mod tests {
         assert_eq!(r, ExportReport::default());
     }
 
-    #[test]
-    fn a_tampered_bundle_is_refused_with_its_path() {
+    /// Exports `source()`, lets `edit` change entry `a`'s bundle members, repacks it and imports
+    /// into an empty cache; returns the error, the bundle's path and that cache's verdict on `a`.
+    fn import_after_editing(
+        edit: impl FnOnce(&mut BTreeMap<String, Vec<u8>>),
+    ) -> (String, PathBuf, EntryState) {
         let (_src_dir, src, a, _b) = source();
         let bundles = tempfile::tempdir().unwrap();
         export(&src, bundles.path(), &[]).unwrap();
         let path = entry_bundle_path(bundles.path(), "settle.a", &a.key());
         let mut files = unpack(&path).unwrap();
-        let entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();
-        let hash = entry.outputs["values.json"].clone();
-        // Same object name, other bytes: caught at unpacking.
-        files.insert(format!("objects/{hash}"), b"{\"x\":2}".to_vec());
-        let packed = pack(&files.into_iter().collect::<Vec<_>>()).unwrap();
-        fs::write(&path, packed).unwrap();
-
+        edit(&mut files);
+        fs::write(&path, pack(&files.into_iter().collect::<Vec<_>>()).unwrap()).unwrap();
         let dst_dir = tempfile::tempdir().unwrap();
         let dst = Cache::open(dst_dir.path()).unwrap();
         let err = format!("{:#}", import(&dst, bundles.path()).unwrap_err());
+        (err, path, dst.load_entry(&a))
+    }
+
+    #[test]
+    fn a_tampered_bundle_is_refused_with_its_path() {
+        let (err, path, state) = import_after_editing(|files| {
+            let entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();
+            let hash = entry.outputs["values.json"].clone();
+            // Same object name, other bytes: caught at unpacking.
+            files.insert(format!("objects/{hash}"), b"{\"x\":2}".to_vec());
+        });
         assert!(err.contains(&path.display().to_string()), "{err}");
         assert!(err.contains("does not match its sha256"), "{err}");
-        assert!(matches!(dst.load_entry(&a), EntryState::Missing));
+        assert!(matches!(state, EntryState::Missing));
     }
 
     #[test]
     fn an_entry_whose_inputs_do_not_hash_to_its_key_is_refused() {
-        let (_src_dir, src, a, _b) = source();
-        let bundles = tempfile::tempdir().unwrap();
-        export(&src, bundles.path(), &[]).unwrap();
-        let path = entry_bundle_path(bundles.path(), "settle.a", &a.key());
-        let mut files = unpack(&path).unwrap();
-        let mut entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();
-        entry.inputs.params = serde_json::json!({ "n": 99 });
-        files.insert("entry.json".into(), serde_json::to_vec(&entry).unwrap());
-        fs::write(&path, pack(&files.into_iter().collect::<Vec<_>>()).unwrap()).unwrap();
-
-        let dst_dir = tempfile::tempdir().unwrap();
-        let dst = Cache::open(dst_dir.path()).unwrap();
-        let err = format!("{:#}", import(&dst, bundles.path()).unwrap_err());
+        let (err, _path, state) = import_after_editing(|files| {
+            let mut entry: Entry = serde_json::from_slice(&files["entry.json"]).unwrap();
+            entry.inputs.params = serde_json::json!({ "n": 99 });
+            files.insert("entry.json".into(), serde_json::to_vec(&entry).unwrap());
+        });
         assert!(err.contains("inputs hash to"), "{err}");
-        assert!(dst.entry_keys().unwrap().is_empty());
+        assert!(matches!(state, EntryState::Missing));
     }
 
     #[test]
