@@ -23,6 +23,16 @@ pub const COMPRESSION: Rgb = Rgb(210, 30, 30);
 /// Non-cohesive control run ("the orange line represents ... the non-cohesive system").
 pub const NON_COHESIVE: Rgb = Rgb(240, 140, 0);
 
+/// Layer counts L1–L4 in the bridge pull figure: "red, green, blue, and grey respectively" (Fig. 4).
+pub const LAYER_SERIES: [Rgb; 4] = [
+    Rgb(210, 30, 30),
+    Rgb(20, 150, 50),
+    Rgb(0, 70, 220),
+    Rgb(130, 130, 130),
+];
+/// "The purple-dashed line is a guide to the eye" (Fig. 4's 2.3 N/m slope).
+pub const SLOPE_GUIDE: Rgb = Rgb(150, 60, 190);
+
 /// Series colours in the order the spin-up figure's caption lists them: blue, red, green,
 /// black, orange, magenta, brown, cyan (Bond numbers 20, 15, 10, 1, 0.1, 0.01, 0.001, 0).
 pub const SERIES: [Rgb; 8] = [

@@ -775,8 +775,9 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     Some(
         Stage::new(
             "fig_bridges",
-            // v3: Fig. 4b, the preparation check.
-            3,
+            // v3: Fig. 4b, the preparation check. v4: Fig. 4's caption colours; Fig. 8's
+            // predicted line inside the axes, in black as the caption says.
+            4,
             "Figs. 3–8: bridge snapshots, Δf–separation, contacts, force chains, C_s scaling, grain sizes",
             move |c: &Config| json!({
                 "figures": c.paper.figures,
@@ -871,7 +872,7 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         layers.push(Layer::Line {
             label: "paper's guide, slope 2.3 N/m".into(),
             points: vec![(0.0, 4.5e-4), (x1, 4.5e-4 + 2.3 * x1)],
-            color: palette::GUIDE,
+            color: palette::SLOPE_GUIDE,
             dashed: true,
         });
         Figure {
@@ -890,7 +891,7 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         series.push((
             format!("{s} cohesive"),
             record(s, 1.0, true)?.0,
-            palette::SERIES[(i + 1) % palette::SERIES.len()],
+            palette::LAYER_SERIES[i % palette::LAYER_SERIES.len()],
         ));
     }
     series.push((
@@ -1161,24 +1162,40 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         },
     )?;
     let mut layers = vec![];
+    // Black is the predicted line's ("The black line shows the predicted yield strength").
+    let sweep_colors: Vec<_> = palette::SERIES
+        .into_iter()
+        .filter(|c| *c != palette::REFERENCE)
+        .collect();
+    let mut smallest_diameter_m = f64::INFINITY;
     for (i, s) in p.grain_sweep.iter().enumerate() {
         layers.push(Layer::Line {
             label: s.clone(),
             points: stress_curve(s, 1.0, 1.0)?,
-            color: palette::SERIES[i % palette::SERIES.len()],
+            color: sweep_colors[i % sweep_colors.len()],
             dashed: false,
         });
+        if let Some(r) = record(s, 1.0, true)?.1["mean_grain_radius_m"].as_f64() {
+            smallest_diameter_m = smallest_diameter_m.min(2.0 * r);
+        }
     }
-    let all = line_points(&layers);
-    let (x0, x1) = range(&mut all.iter().map(|p| p.0).chain([0.0, 0.06]));
-    let (y0, y1) = range(&mut all.iter().map(|p| p.1));
-    // The predicted limit σ = s_yy / r̄ against grain diameter on the same ticks (as the paper does).
-    let predicted = (1..=60)
+    // The predicted limit σ = s_yy / r̄ against grain diameter on the same ticks (as the paper
+    // does), from the sweep's smallest mean diameter up: below it the curve only grows off scale.
+    let d_from_m = if smallest_diameter_m.is_finite() {
+        smallest_diameter_m
+    } else {
+        0.001
+    };
+    let predicted: Vec<(f64, f64)> = (0..=60)
         .map(|k| {
-            let d = 0.001 * k as f64;
+            let d = d_from_m + (0.06 - d_from_m).max(0.0) * k as f64 / 60.0;
             (d, p.s_yy_n_per_m / (0.5 * d))
         })
         .collect();
+    // The y range holds the prediction too, so a measured stress far below it shows as such.
+    let all = line_points(&layers);
+    let (x0, x1) = range(&mut all.iter().map(|p| p.0).chain([0.0, 0.06]));
+    let (y0, y1) = range(&mut all.iter().map(|p| p.1).chain(predicted.iter().map(|p| p.1)));
     layers.push(Layer::Line {
         label: "σ = s_yy / r̄ vs grain diameter [m]".into(),
         points: predicted,
