@@ -1126,23 +1126,22 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     }
 
     // Figs. 7 and 8: normal stress (bridge tension over the narrowest cross-section) vs separation.
-    let stress_curve = |system: &str, cs: f64, scale: f64| -> Result<Vec<(f64, f64)>> {
-        let (r, v) = record(system, cs, true)?;
+    let stress_curve = |(r, v): &(PullRecord, Value), scale: f64| -> Vec<(f64, f64)> {
         let area = v["summary"]["profile"]["area_m2"]
             .as_f64()
             .filter(|a| *a > 0.0)
             .unwrap_or(f64::NAN);
-        Ok(r.samples
+        r.samples
             .iter()
             .filter(|s| s.t_s >= r.protocol.hold_s)
             .map(|s| (s.separation_change_m, s.bridge_tension_n / area * scale))
-            .collect())
+            .collect()
     };
     let mut layers = vec![];
     for (i, &cs) in p.cohesion_scaling.cs.iter().enumerate() {
         layers.push(Layer::Line {
             label: format!("C_s = {cs}"),
-            points: stress_curve(&p.cohesion_scaling.system, cs, 1.0 / cs)?,
+            points: stress_curve(&record(&p.cohesion_scaling.system, cs, true)?, 1.0 / cs),
             color: palette::SERIES[i % palette::SERIES.len()],
             dashed: false,
         });
@@ -1169,15 +1168,14 @@ fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         .collect();
     let mut smallest_diameter_m = f64::INFINITY;
     for (i, s) in p.grain_sweep.iter().enumerate() {
+        let pull = record(s, 1.0, true)?;
+        smallest_diameter_m = smallest_diameter_m.min(2.0 * pull.0.mean_grain_radius_m);
         layers.push(Layer::Line {
             label: s.clone(),
-            points: stress_curve(s, 1.0, 1.0)?,
+            points: stress_curve(&pull, 1.0),
             color: sweep_colors[i % sweep_colors.len()],
             dashed: false,
         });
-        if let Some(r) = record(s, 1.0, true)?.1["mean_grain_radius_m"].as_f64() {
-            smallest_diameter_m = smallest_diameter_m.min(2.0 * r);
-        }
     }
     // The predicted limit σ = s_yy / r̄ against grain diameter on the same ticks (as the paper
     // does), from the sweep's smallest mean diameter up: below it the curve only grows off scale.
