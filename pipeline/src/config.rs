@@ -143,6 +143,25 @@ pub struct ProfileConfig {
     pub profile: ProfileInfo,
     pub bridges: BridgesConfig,
     pub rubble_pile: RubblePileConfig,
+    pub pond: PondConfig,
+}
+
+/// The regolith pond of §4.4.1 (issue 28): one pond per (container radius, seed), each pulled
+/// once, and the first pulled again with the e-folding time × `rate_check_factor`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PondConfig {
+    pub enabled: bool,
+    pub seeds: Vec<u64>,
+    /// Container radii \[m\]: the first is the base, the others show the result does not depend
+    /// on the choice.
+    pub container_radii_m: Vec<f64>,
+    /// The first pond's second pull has τ × this (1: none).
+    pub rate_check_factor: f64,
+    pub spec: rubble_experiments::pond::PondSpec,
+    pub contact: rubble_experiments::bridge::ContactParams,
+    pub prepare: rubble_experiments::pond::PrepareOptions,
+    pub pull: rubble_experiments::pond::PullOptions,
 }
 
 /// The rubble pile of §4.4.2 (issue 28): aggregates formed per seed and spun up per Bond number.
@@ -845,9 +864,51 @@ impl RubblePileConfig {
     }
 }
 
+impl PondConfig {
+    fn check(&self, c: &mut Checker) {
+        if self.seeds.is_empty() {
+            c.fail("pond.seeds", "is empty; list at least one seed".into());
+        }
+        if self.container_radii_m.is_empty() {
+            c.fail(
+                "pond.container_radii_m",
+                "is empty; list at least one radius".into(),
+            );
+        }
+        if !(self.rate_check_factor >= 1.0 && self.rate_check_factor <= 100.0) {
+            c.fail(
+                "pond.rate_check_factor",
+                format!("is {}; must be in [1, 100]", self.rate_check_factor),
+            );
+        }
+        let mut checks: Vec<(&str, rubble_experiments::Result<()>)> = vec![
+            ("pond.contact", self.contact.validate()),
+            ("pond.prepare", self.prepare.validate()),
+            ("pond.pull", self.pull.validate()),
+        ];
+        for &r in &self.container_radii_m {
+            let mut spec = self.spec.clone();
+            spec.container_radius_m = r;
+            checks.push(("pond.spec", spec.validate()));
+        }
+        for (section, r) in checks {
+            if let Err(e) = r {
+                let key = match &e {
+                    rubble_experiments::ExperimentError::InvalidParameter { name, .. } => {
+                        format!("{section}.{name}")
+                    }
+                    _ => section.to_string(),
+                };
+                c.fail(&key, e.to_string());
+            }
+        }
+    }
+}
+
 impl ProfileConfig {
     fn check(&self, c: &mut Checker) {
         self.rubble_pile.check(c);
+        self.pond.check(c);
         let b = &self.bridges;
         if !["paper", "quick"].contains(&b.fidelity.as_str()) {
             c.fail(

@@ -432,6 +432,18 @@ pub enum WallSpec {
         #[serde(default)]
         cohesive: bool,
     },
+    /// Infinite cylindrical container.
+    CylinderInside {
+        /// A point on the axis \[m\].
+        centre_m: [f64; 3],
+        /// Axis direction.
+        axis: [f64; 3],
+        /// Radius \[m\].
+        radius_m: f64,
+        /// Cohesive with particles.
+        #[serde(default)]
+        cohesive: bool,
+    },
 }
 
 /// Load schedule of a pull phase.
@@ -891,6 +903,15 @@ impl Scene {
                 | WallSpec::Hemisphere { radius_m, .. } => {
                     pos(&format!("walls[{k}].radius_m"), *radius_m)?
                 }
+                WallSpec::CylinderInside { axis, radius_m, .. } => {
+                    pos(&format!("walls[{k}].radius_m"), *radius_m)?;
+                    if !(v3(*axis).length() > 0.0) {
+                        return Err(serr(
+                            format!("walls[{k}].axis"),
+                            "must be a non-zero vector",
+                        ));
+                    }
+                }
                 _ => {}
             }
         }
@@ -1258,6 +1279,19 @@ impl Scene {
                         centre: v3(centre_m),
                         radius_m,
                         axis: v3(axis).normalize(),
+                    },
+                    cohesive,
+                },
+                WallSpec::CylinderInside {
+                    centre_m,
+                    axis,
+                    radius_m,
+                    cohesive,
+                } => Wall {
+                    shape: WallShape::CylinderInside {
+                        centre: v3(centre_m),
+                        axis: v3(axis).normalize(),
+                        radius_m,
                     },
                     cohesive,
                 },

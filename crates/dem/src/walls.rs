@@ -38,6 +38,16 @@ pub enum WallShape {
         /// Unit axis towards the opening.
         axis: DVec3,
     },
+    /// Infinite circular cylinder: particles live inside (e.g. the pond's fill column above
+    /// the bowl's rim while it settles).
+    CylinderInside {
+        /// A point on the axis \[m\].
+        centre: DVec3,
+        /// Unit axis direction.
+        axis: DVec3,
+        /// Radius \[m\].
+        radius_m: f64,
+    },
 }
 
 /// A wall plus its per-wall options.
@@ -111,6 +121,24 @@ impl WallShape {
                 let del = x - rim;
                 (del.length_squared() < reach * reach)
                     .then_some(WallContactGeom { del, r_eff_m: r })
+            }
+            WallShape::CylinderInside {
+                centre,
+                axis,
+                radius_m,
+            } => {
+                let rel = x - centre;
+                let radial = rel - axis * rel.dot(axis);
+                let rho = radial.length();
+                if radius_m - rho >= reach || rho == 0.0 {
+                    return None;
+                }
+                // Derjaguin radius of a sphere inside a cylinder, taken like the sphere's:
+                // the wall's curvature along its circle.
+                Some(WallContactGeom {
+                    del: radial * ((rho - radius_m) / rho),
+                    r_eff_m: r * radius_m / (radius_m - r).max(r),
+                })
             }
         }
     }

@@ -6,13 +6,18 @@
 //!   ([`bridge::pull`]) and pure analysis functions ([`bridge::analysis`]);
 //! * [`rubble_pile`]: the rubble pile of §4.4.2 — a self-gravitating aggregate of boulders
 //!   ([`rubble_pile::form`]) spun up in impulsive steps to failure ([`rubble_pile::spin_up`]) with
-//!   a constant cohesive force between boulders in contact.
+//!   a constant cohesive force between boulders in contact;
+//! * [`pond`]: the regolith pond of §4.4.1 — a boulder half-immersed in cohesive grains in a
+//!   uniform 1 milli-g field, settled ([`pond::prepare`]) and pulled out ([`pond::pull`]);
+//! * [`relax`]: the E_r rest criterion with preparation damping that both of those use.
 
 // `!(x > 0.0)` is used on purpose: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bridge;
 pub mod error;
+pub mod pond;
+pub mod relax;
 pub mod rubble_pile;
 
 pub use error::{ExperimentError, Result};

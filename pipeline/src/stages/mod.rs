@@ -7,6 +7,7 @@ pub mod analytic;
 pub mod bridges;
 mod checkpoint;
 pub mod figures;
+pub mod pond;
 pub mod population;
 pub mod report;
 pub mod rubble_pile;
@@ -35,6 +36,7 @@ pub fn paper_dag(config: &Config) -> Result<Dag<Config>> {
     let mut stages = analytic_stages(config);
     stages.extend(bridges::stages(config)?);
     stages.extend(rubble_pile::stages(config));
+    stages.extend(pond::stages(config));
     Dag::new(stages)
 }
 
@@ -46,6 +48,9 @@ fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
     }
     if config.profile.rubble_pile.enabled {
         report_optional.extend(["rubble_pile", "fig_rubble_pile"]);
+    }
+    if config.profile.pond.enabled {
+        report_optional.extend(["pond", "fig_pond"]);
     }
     vec![
         Stage::new(

@@ -8,6 +8,7 @@
 use super::measure::{farthest_surface_boulder, omega_sphere_rad_s, shape, Shape, SurfaceBoulder};
 use super::params::{AggregateSpec, FormOptions, PileContact, PileGravity};
 use crate::error::{invalid, Result};
+use crate::relax::{apply_damping, relax, Relax, RelaxState};
 use crate::Progress;
 use glam::DVec3;
 use rubble_dem::rng::SplitMix64;
@@ -66,9 +67,8 @@ pub struct FormCheckpoint {
     pub gravity: PileGravity,
     pub form: FormOptions,
     pub sim: SimState,
-    pub peak_kinetic_energy_j: f64,
-    pub history: Vec<(f64, f64, f64)>,
-    pub verifying_until: Option<u64>,
+    /// Peak, history and verification window of the relaxation.
+    pub relax: RelaxState,
 }
 
 /// Where a long run saves checkpoints (the pipeline: a digested file in the cache's scratch
@@ -240,8 +240,15 @@ pub fn form(
         let damping = (options.damping_per_s > 0.0).then_some(ViscousDamping {
             rate_per_s: options.damping_per_s,
         });
-        sim.terms.damping = damping;
-        let (mut peak, mut history, mut verifying_until) = (sim.kinetic_energy(), vec![], None);
+        let relax_opts = Relax {
+            threshold: options.energy_ratio_threshold,
+            every: ((options.check_every_s / sim.dt_s).round() as u64).max(1),
+            verify_steps: (options.verify_s / sim.dt_s).round() as u64,
+            max_steps: (options.max_time_s / sim.dt_s).ceil() as u64,
+            damping,
+            local_damping: None,
+        };
+        let mut state = RelaxState::start(&sim);
         if let Some(cp) = resume {
             let fits = cp.spec == *spec
                 && cp.seed == seed
@@ -256,53 +263,16 @@ pub fn form(
                 ));
             }
             sim.restore_state(cp.sim)?;
-            peak = cp.peak_kinetic_energy_j;
-            history = cp.history;
-            verifying_until = cp.verifying_until;
-            if verifying_until.is_some() {
-                sim.terms.damping = None;
-            }
+            state = cp.relax;
         }
-        let every = ((options.check_every_s / sim.dt_s).round() as u64).max(1);
-        let max_steps = (options.max_time_s / sim.dt_s).ceil() as u64;
-        let verify_steps = (options.verify_s / sim.dt_s).round() as u64;
-        let (settled, reason, er) = loop {
-            sim.run(every)?;
-            let ke = sim.kinetic_energy();
-            peak = peak.max(ke);
-            let er = if peak > 0.0 { ke / peak } else { 0.0 };
-            history.push((sim.time_s, ke, er));
+        apply_damping(&mut sim, &relax_opts, &state);
+        let end = relax(&mut sim, &relax_opts, &mut state, &mut |sim, state, er| {
             progress(Progress {
                 stage: "form",
                 time_s: sim.time_s,
-                fraction: sim.steps as f64 / max_steps as f64,
+                fraction: sim.steps as f64 / relax_opts.max_steps as f64,
                 value: er,
             });
-            let below = er < options.energy_ratio_threshold;
-            match verifying_until {
-                None if below && verify_steps == 0 => {
-                    break (true, "energy ratio below threshold".to_string(), er)
-                }
-                None if below => {
-                    verifying_until = Some(sim.steps + verify_steps);
-                    sim.terms.damping = None;
-                }
-                Some(_) if !below => {
-                    verifying_until = None;
-                    sim.terms.damping = damping;
-                }
-                Some(end) if sim.steps >= end => {
-                    break (
-                        true,
-                        "energy ratio below threshold (held without damping)".to_string(),
-                        er,
-                    )
-                }
-                _ => {}
-            }
-            if sim.steps >= max_steps {
-                break (false, "max time reached (NOT settled)".to_string(), er);
-            }
             if checkpoints.due() {
                 checkpoints.save(&FormCheckpoint {
                     spec: spec.clone(),
@@ -311,12 +281,11 @@ pub fn form(
                     gravity: *gravity,
                     form: options.clone(),
                     sim: sim.save_state(),
-                    peak_kinetic_energy_j: peak,
-                    history: history.clone(),
-                    verifying_until,
+                    relax: state.clone(),
                 })?;
             }
-        };
+            Ok(())
+        })?;
         let b = &sim.bodies;
         let all: Vec<usize> = (0..b.len()).collect();
         let shape = shape(&b.pos, &b.radius, &b.mass, &all);
@@ -334,14 +303,14 @@ pub fn form(
             radius: b.radius.clone(),
             mass: b.mass.clone(),
             report: FormReport {
-                settled,
-                reason,
+                settled: end.settled,
+                reason: end.reason,
                 time_s: sim.time_s,
                 steps: sim.steps,
-                energy_ratio: er,
-                peak_kinetic_energy_j: peak,
+                energy_ratio: end.energy_ratio,
+                peak_kinetic_energy_j: state.peak_kinetic_energy_j,
                 coordination: coordination(&sim),
-                history,
+                history: state.history,
             },
             omega_sph_rad_s: omega_sphere_rad_s(shape.bulk_density_kg_m3),
             shape,

@@ -1,0 +1,553 @@
+//! The regolith pond of §4.4.1 (issue 28): `pond_settle.R<r>.s<seed>` prepares one pond per
+//! container radius and seed; `pond_pull.R<r>.s<seed>` pulls its boulder out (and
+//! `….tau<f>` pulls the first pond again with the e-folding time × f, the rate check); `pond`
+//! gathers them (detachment force per container over the seeds, the rate check, the paper's
+//! 0.04 N and its ×6 over the L4 2–3 bridge, and the effective-area model with the printed and
+//! our s_yy); `fig_pond` draws Fig. 9 (cross-sections) and Fig. 10 (Δf against the rise).
+
+use super::bridges::mean_sd;
+use super::checkpoint::FileCheckpoints;
+use super::json_output;
+use crate::config::{Config, FiguresConfig};
+use crate::dag::{Outputs, Stage, StageInput};
+use anyhow::{Context, Result};
+use glam::DVec3;
+use rubble_experiments::bridge::{ContactParams, PullRecord};
+use rubble_experiments::pond::{
+    pull, prepare, PondCheckpoint, PondPull, PondSpec, PondState, PrepareOptions, PullOptions,
+};
+use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+pub fn settle_id(radius_m: f64, seed: u64) -> String {
+    format!("pond_settle.R{radius_m}.s{seed}")
+}
+
+pub fn pull_id(radius_m: f64, seed: u64, rate_factor: f64) -> String {
+    if rate_factor == 1.0 {
+        format!("pond_pull.R{radius_m}.s{seed}")
+    } else {
+        format!("pond_pull.R{radius_m}.s{seed}.tau{rate_factor}")
+    }
+}
+
+/// The L4 2–3 bridge pull the paper sets beside the pond (when the bridges ran it).
+const L4_BRIDGE_PULL: &str = "pull.L4_2-3.cs1.s1";
+
+/// The stages of the profile's `[pond]` (none when it is disabled).
+pub fn stages(config: &Config) -> Vec<Stage<Config>> {
+    let pc = &config.profile.pond;
+    if !pc.enabled {
+        return vec![];
+    }
+    let mut stages = vec![];
+    let mut pulls = vec![];
+    for (k, &radius) in pc.container_radii_m.iter().enumerate() {
+        for (j, &seed) in pc.seeds.iter().enumerate() {
+            let sid = settle_id(radius, seed);
+            stages.push(Stage::new(
+                sid.clone(),
+                1,
+                format!("§4.4.1: fill and settle pond {seed} in a {radius} m bowl"),
+                move |c: &Config| {
+                    let p = &c.profile.pond;
+                    json!({"seed": seed, "radius_m": radius, "spec": p.spec,
+                           "contact": p.contact, "prepare": p.prepare})
+                },
+                settle_stage,
+            ));
+            let mut factors = vec![1.0];
+            if k == 0 && j == 0 && pc.rate_check_factor != 1.0 {
+                factors.push(pc.rate_check_factor);
+            }
+            for f in factors {
+                let id = pull_id(radius, seed, f);
+                stages.push(
+                    Stage::new(
+                        id.clone(),
+                        1,
+                        format!("§4.4.1: pull the boulder out of pond {seed} ({radius} m), τ × {f}"),
+                        move |c: &Config| json!({"rate_factor": f, "pull": c.profile.pond.pull}),
+                        pull_stage,
+                    )
+                    .deps(&[sid.clone()]),
+                );
+                pulls.push(id);
+            }
+        }
+    }
+    let mut summary = Stage::new(
+        "pond",
+        1,
+        "§4.4.1: detachment force per container over the seeds, rate check, paper comparisons",
+        |c: &Config| {
+            let p = &c.profile.pond;
+            json!({"seeds": p.seeds, "container_radii_m": p.container_radii_m,
+                   "rate_check_factor": p.rate_check_factor,
+                   "mean_grain_radius_m": p.spec.mean_grain_radius_m(),
+                   "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m})
+        },
+        summary_stage,
+    )
+    .deps(&pulls);
+    let mut fig_optional = vec![];
+    if config.profile.bridges.enabled {
+        summary = summary.optional_deps(&["bridges"]);
+        fig_optional.push(L4_BRIDGE_PULL);
+    }
+    stages.push(summary);
+    let r0 = pc.container_radii_m[0];
+    let mut fig_deps = vec!["pond".to_string(), settle_id(r0, pc.seeds[0])];
+    fig_deps.extend(pc.seeds.iter().map(|&s| pull_id(r0, s, 1.0)));
+    stages.push(
+        Stage::new(
+            "fig_pond",
+            1,
+            "Figs. 9–10: the pond in cross-section; net force against the boulder's rise",
+            |c: &Config| {
+                let p = &c.profile.pond;
+                json!({"figures": c.paper.figures, "radius_m": p.container_radii_m[0],
+                       "seeds": p.seeds})
+            },
+            fig_pond,
+        )
+        .deps(&fig_deps)
+        .optional_deps(&fig_optional),
+    );
+    stages
+}
+
+const CHECKPOINT: &str = "pond-checkpoint.json";
+
+/// Legacy VTK of the pond's spheres (ParaView: Glyph filter, scale by radius; group 1 is the
+/// boulder).
+fn vtk(pos: &[DVec3], radius: &[f64]) -> Vec<u8> {
+    let mut b = rubble_dem::Bodies::new();
+    for i in 0..pos.len() {
+        b.push_sphere(
+            pos[i],
+            DVec3::ZERO,
+            radius[i],
+            rubble_experiments::bridge::system::DENSITY_KG_M3,
+            u32::from(i == 0),
+            0,
+            rubble_dem::Constraint::Free,
+        );
+    }
+    rubble_dem::io::vtk_bodies(&b).into_bytes()
+}
+
+fn settle_stage(input: &StageInput) -> Result<Outputs> {
+    #[derive(Deserialize)]
+    struct P {
+        seed: u64,
+        radius_m: f64,
+        spec: PondSpec,
+        contact: ContactParams,
+        prepare: PrepareOptions,
+    }
+    let p: P = input.params()?;
+    let spec = PondSpec {
+        container_radius_m: p.radius_m,
+        ..p.spec
+    };
+    input.progress.set_length(1000);
+    let mut sink = FileCheckpoints::new(input, CHECKPOINT);
+    let resume = sink.resume(
+        input,
+        |cp: &PondCheckpoint| {
+            cp.spec == spec && cp.seed == p.seed && cp.contact == p.contact && cp.prepare == p.prepare
+        },
+        |cp| cp.sim.time_s,
+    );
+    let s = prepare(
+        &spec,
+        p.seed,
+        &p.contact,
+        &p.prepare,
+        resume,
+        &mut sink,
+        &mut |pr| {
+            input.progress.set_position((pr.fraction * 1000.0) as u64);
+            input.progress.set_message(format!(
+                "{}: t = {:.0} s, E_r = {:.2e}",
+                pr.stage, pr.time_s, pr.value
+            ));
+        },
+    )?;
+    let r = &s.report;
+    if !r.settled {
+        input.progress.warn(format!(
+            "did NOT settle: stopped on its time guard at t = {:.0} s with E_r = {:.2e}; its values say `settled: false`",
+            r.time_s, r.energy_ratio
+        ));
+    }
+    let mut out = json_output(json!({
+        "settled": r.settled,
+        "reason": r.reason,
+        "n_filled": r.n_filled,
+        "n_grains": r.n_grains,
+        "skim_time_s": r.skim_time_s,
+        "time_s": r.time_s,
+        "steps": r.steps,
+        "dt_s": s.dt_s,
+        "energy_ratio": r.energy_ratio,
+        "stats": r.stats,
+        "boulder_weight_n": spec.boulder_weight_n(),
+        "single_bond_n": spec.single_bond_n(p.contact.hamaker_n_m),
+        "mean_grain_radius_m": spec.mean_grain_radius_m(),
+    }));
+    out.insert("state.json".into(), serde_json::to_vec(&s)?);
+    out.insert("pond.vtk".into(), vtk(&s.pos, &s.radius));
+    Ok(out)
+}
+
+fn pull_stage(input: &StageInput) -> Result<Outputs> {
+    #[derive(Deserialize)]
+    struct P {
+        rate_factor: f64,
+        pull: PullOptions,
+    }
+    let p: P = input.params()?;
+    let sid = input
+        .upstream
+        .keys()
+        .next()
+        .context("a pond pull needs its settled pond")?
+        .clone();
+    let state: PondState = serde_json::from_slice(input.upstream_file(&sid, "state.json")?)?;
+    if !state.report.settled {
+        input.progress.warn(format!(
+            "pulls a pond that did not settle (`{sid}`: {})",
+            state.report.reason
+        ));
+    }
+    let options = PullOptions {
+        efold_s: p.pull.efold_s * p.rate_factor,
+        ..p.pull
+    };
+    input.progress.set_length(1000);
+    let rec = pull(&state, &options, &mut |pr| {
+        input.progress.set_position((pr.fraction * 1000.0) as u64);
+        input.progress.set_message(format!(
+            "t = {:.0} s, rise = {:.1} mm",
+            pr.time_s,
+            pr.value * 1e3
+        ));
+    })?;
+    if !rec.out {
+        input.progress.warn(format!("the boulder is NOT out: {}", rec.stop_reason));
+    }
+    let mut out = json_output(json!({
+        "rate_factor": p.rate_factor,
+        "efold_s": options.efold_s,
+        "weight_n": rec.weight_n,
+        "start_n": rec.start_n,
+        "max_tension_n": rec.max_tension_n,
+        "max_tension_at": rec.max_tension_at,
+        "onset": rec.onset,
+        "onset_delta_f_n": rec.onset.map(|o| o.delta_f_n),
+        "grains_lifted": rec.grains_lifted,
+        "out": rec.out,
+        "stop_reason": rec.stop_reason,
+        "end_time_s": rec.end_time_s,
+        "settled_pond": state.report.settled,
+    }));
+    let mut csv = String::from(
+        "t_s,delta_f_n,regolith_tension_n,rise_m,boulder_tension_contacts,boulder_compression_contacts,grain_tension_contacts,kinetic_energy_j\n",
+    );
+    for s in &rec.samples {
+        csv.push_str(&format!(
+            "{:e},{:e},{:e},{:e},{},{},{},{:e}\n",
+            s.t_s,
+            s.delta_f_n,
+            s.regolith_tension_n,
+            s.rise_m,
+            s.boulder_tension_contacts,
+            s.boulder_compression_contacts,
+            s.grain_tension_contacts,
+            s.kinetic_energy_j
+        ));
+    }
+    out.insert("series.csv".into(), csv.into_bytes());
+    out.insert("final.vtk".into(), vtk(&rec.final_pos, &state.radius));
+    out.insert("record.json".into(), serde_json::to_vec(&rec)?);
+    Ok(out)
+}
+
+fn summary_stage(input: &StageInput) -> Result<Outputs> {
+    #[derive(Deserialize)]
+    struct P {
+        seeds: Vec<u64>,
+        container_radii_m: Vec<f64>,
+        rate_check_factor: f64,
+        mean_grain_radius_m: f64,
+        s_yy_n_per_m: f64,
+    }
+    let p: P = input.params()?;
+    let pull_values = |r: f64, s: u64, f: f64| input.upstream_json::<Value>(&pull_id(r, s, f), "values.json");
+    let col = |vs: &[Value], ptr: &str| -> Vec<f64> {
+        vs.iter()
+            .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
+            .collect()
+    };
+    let mut containers = vec![];
+    let mut base_onset = vec![];
+    for (k, &r) in p.container_radii_m.iter().enumerate() {
+        let vs: Vec<Value> = p
+            .seeds
+            .iter()
+            .map(|&s| pull_values(r, s, 1.0))
+            .collect::<Result<_>>()?;
+        let onset = col(&vs, "/onset_delta_f_n");
+        if k == 0 {
+            base_onset = onset.clone();
+        }
+        containers.push(json!({
+            "radius_m": r,
+            "onset_delta_f_n": mean_sd(&onset),
+            "max_tension_n": mean_sd(&col(&vs, "/max_tension_n")),
+            "grains_lifted": mean_sd(&col(&vs, "/grains_lifted")),
+            "all_out": vs.iter().all(|v| v["out"] == json!(true)),
+            "all_settled": vs.iter().all(|v| v["settled_pond"] == json!(true)),
+            "onsets_found": onset.len(),
+        }));
+    }
+    // Container independence: each other container's mean onset against the base's, within
+    // twice the standard error of the difference (from the seeds).
+    let stat = |x: &[f64]| {
+        let n = x.len() as f64;
+        let m = x.iter().sum::<f64>() / n;
+        let var = if x.len() > 1 {
+            x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0) / n
+        } else {
+            f64::NAN
+        };
+        (m, var)
+    };
+    let mut independence = vec![];
+    for c in containers.iter().skip(1) {
+        let other = c["onset_delta_f_n"]["values"]
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
+            .unwrap_or_default();
+        if base_onset.is_empty() || other.is_empty() {
+            continue;
+        }
+        let ((ma, va), (mb, vb)) = (stat(&base_onset), stat(&other));
+        let se = (va + vb).sqrt();
+        independence.push(json!({
+            "radius_m": c["radius_m"],
+            "difference_n": mb - ma,
+            "two_standard_errors_n": 2.0 * se,
+            "verdict": if !se.is_finite() { "unresolved (one seed)" }
+                       else if (mb - ma).abs() <= 2.0 * se { "independent within the spread" }
+                       else { "differs" },
+        }));
+    }
+    let r0 = p.container_radii_m[0];
+    let rate = if p.rate_check_factor != 1.0 {
+        let a = pull_values(r0, p.seeds[0], 1.0)?;
+        let b = pull_values(r0, p.seeds[0], p.rate_check_factor)?;
+        let (oa, ob) = (a["onset_delta_f_n"].as_f64(), b["onset_delta_f_n"].as_f64());
+        json!({
+            "factor": p.rate_check_factor,
+            "onset_delta_f_n": [oa, ob],
+            "max_tension_n": [a["max_tension_n"], b["max_tension_n"]],
+            "relative_change": match (oa, ob) {
+                (Some(x), Some(y)) if x != 0.0 => Some((y - x) / x.abs()),
+                _ => None,
+            },
+        })
+    } else {
+        Value::Null
+    };
+    // The paper's numbers beside ours.
+    let paper_pond_n = 0.04;
+    let paper_l4_n = 0.007;
+    let ours_l4 = input
+        .upstream
+        .get("bridges")
+        .and_then(|_| input.upstream_json::<Value>("bridges", "values.json").ok());
+    let l4_max = ours_l4
+        .as_ref()
+        .and_then(|v| v.pointer("/layers/L4_2-3/max_connected_delta_f_n/mean"))
+        .and_then(Value::as_f64);
+    let our_s_yy = ours_l4
+        .as_ref()
+        .and_then(|v| v.pointer("/layer_pool/s_yy_direct_n_per_m/mean"))
+        .and_then(Value::as_f64);
+    let (m0, _) = stat(&base_onset);
+    // Effective-area model: a boulder of radius R against a flat bed, A_eff → 2πR², times s_yy/r̄.
+    let r_b = rubble_experiments::bridge::system::BOULDER_RADIUS_M;
+    let a_flat = 2.0 * std::f64::consts::PI * r_b * r_b;
+    let model = |s_yy: f64| a_flat * s_yy / p.mean_grain_radius_m;
+    Ok(json_output(json!({
+        "containers": containers,
+        "container_independence": independence,
+        "rate_check": rate,
+        "paper_detachment_n": paper_pond_n,
+        "paper_l4_bridge_n": paper_l4_n,
+        "paper_ratio_to_l4": paper_pond_n / paper_l4_n,
+        "detachment_n": if base_onset.is_empty() { None } else { Some(m0) },
+        "our_l4_bridge_max_delta_f_n": l4_max,
+        "our_ratio_to_l4": l4_max.filter(|_| !base_onset.is_empty()).map(|l| m0 / l),
+        "effective_area_model": {
+            "area_m2": a_flat,
+            "mean_grain_radius_m": p.mean_grain_radius_m,
+            "printed_s_yy_n_per_m": p.s_yy_n_per_m,
+            "force_printed_s_yy_n": model(p.s_yy_n_per_m),
+            "our_s_yy_n_per_m": our_s_yy,
+            "force_our_s_yy_n": our_s_yy.map(model),
+        },
+    })))
+}
+
+pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
+    #[derive(Deserialize)]
+    struct P {
+        figures: FiguresConfig,
+        radius_m: f64,
+        seeds: Vec<u64>,
+    }
+    let p: P = input.params()?;
+    let mut out = Outputs::new();
+    let emit = |out: &mut Outputs, name: &str, fig: &Figure| -> Result<()> {
+        out.insert(format!("{name}.png"), render_png(fig)?);
+        out.insert(format!("{name}.svg"), render_svg(fig)?.into_bytes());
+        Ok(())
+    };
+    let state: PondState = serde_json::from_slice(
+        input.upstream_file(&settle_id(p.radius_m, p.seeds[0]), "state.json")?,
+    )?;
+    let first: PondPull = serde_json::from_slice(
+        input.upstream_file(&pull_id(p.radius_m, p.seeds[0], 1.0), "record.json")?,
+    )?;
+    // Fig. 9: the slab |y| < r of each sphere through the axis, before and after the pull.
+    let rc = state.spec.container_radius_m;
+    let bowl: Vec<(f64, f64)> = (0..=90)
+        .map(|k| {
+            let a = std::f64::consts::PI * (1.0 + k as f64 / 90.0);
+            (rc * a.cos(), rc * a.sin())
+        })
+        .collect();
+    for (label, when, pos) in [
+        ("settled", "settled, before the pull", &state.pos),
+        ("pulled", "end of the pull", &first.final_pos),
+    ] {
+        let (mut centres, mut radii, mut colors) = (vec![], vec![], vec![]);
+        for (i, x) in pos.iter().enumerate() {
+            let r = state.radius[i];
+            if x.y.abs() < r {
+                centres.push((x.x, x.z));
+                radii.push((r * r - x.y * x.y).sqrt());
+                colors.push(if i == 0 {
+                    palette::GUIDE
+                } else {
+                    palette::TENSION
+                });
+            }
+        }
+        let half = rc * 1.15;
+        emit(
+            &mut out,
+            &format!("fig9_{label}"),
+            &Figure {
+                title: format!("Fig. 9: boulder in a regolith pond (slice y = 0), {when}"),
+                x: Axis::linear("x [m]", -half, half),
+                y: Axis::linear("z [m]", -half, half),
+                layers: vec![
+                    Layer::Line {
+                        label: "bowl".into(),
+                        points: bowl.clone(),
+                        color: palette::REFERENCE,
+                        dashed: false,
+                    },
+                    Layer::Spheres {
+                        label: String::new(),
+                        centres,
+                        radii,
+                        colors,
+                    },
+                ],
+                legend: false,
+                size_px: (p.figures.height_px, p.figures.height_px),
+            },
+        )?;
+    }
+    // Fig. 10: Δf against the rise, each seed, beside the L4 2–3 bridge.
+    let mut layers = vec![];
+    let (mut x_max, mut y_min, mut y_max) = (1e-3f64, 0.0f64, 0.01f64);
+    for (k, &seed) in p.seeds.iter().enumerate() {
+        let rec: PondPull = serde_json::from_slice(
+            input.upstream_file(&pull_id(p.radius_m, seed, 1.0), "record.json")?,
+        )?;
+        let pts: Vec<(f64, f64)> = rec
+            .samples
+            .iter()
+            .filter(|s| s.delta_f_n > -0.1)
+            .map(|s| (s.rise_m * 1e3, s.delta_f_n))
+            .collect();
+        for q in &pts {
+            x_max = x_max.max(q.0);
+            y_min = y_min.min(q.1);
+        }
+        if let Some(o) = rec.onset {
+            y_max = y_max.max(o.delta_f_n * 2.0);
+            layers.push(Layer::Line {
+                label: if k == 0 { "pond: Δf at onset".into() } else { String::new() },
+                points: vec![(0.0, o.delta_f_n), (1e9, o.delta_f_n)],
+                color: palette::TUMBLERS,
+                dashed: true,
+            });
+        }
+        layers.push(Layer::Line {
+            label: format!("boulder in a pond, seed {seed}"),
+            points: pts,
+            color: palette::TUMBLERS,
+            dashed: false,
+        });
+    }
+    if let Some(bytes) = input
+        .upstream
+        .get(L4_BRIDGE_PULL)
+        .and_then(|_| input.upstream_file(L4_BRIDGE_PULL, "record.json").ok())
+    {
+        let rec: PullRecord = serde_json::from_slice(bytes)?;
+        let pts: Vec<(f64, f64)> = rec
+            .samples
+            .iter()
+            .map(|s| (s.separation_change_m * 1e3, s.delta_f_n))
+            .collect();
+        layers.push(Layer::Line {
+            label: "L4 2–3 bridge, seed 1".into(),
+            points: pts,
+            color: palette::BINARIES,
+            dashed: false,
+        });
+    }
+    let x_max = x_max.min(60.0);
+    y_max = y_max.max(0.06);
+    emit(
+        &mut out,
+        "fig10",
+        &Figure {
+            title: "Fig. 10: net pulling force on the boulder against its displacement".into(),
+            x: Axis::linear("Displacement [mm]", 0.0, x_max * 1.05),
+            y: Axis::linear("Net force Δf [N]", y_min.max(-0.1) * 1.1, y_max),
+            layers,
+            legend: true,
+            size_px: (p.figures.width_px, p.figures.height_px),
+        },
+    )?;
+    let mut pond_vtk = Vec::new();
+    pond_vtk.extend(vtk(&state.pos, &state.radius));
+    out.insert("fig9_settled.vtk".into(), pond_vtk);
+    out.insert("fig9_pulled.vtk".into(), vtk(&first.final_pos, &state.radius));
+    out.insert(
+        "values.json".into(),
+        serde_json::to_vec_pretty(&json!({"seeds": p.seeds, "radius_m": p.radius_m}))?,
+    );
+    Ok(out)
+}
