@@ -1,5 +1,5 @@
 //! insta snapshots of every table and figure data series the analytic, population and quick-profile
-//! bridge and rubble-pile stages produce. Floats are rounded to 6 significant figures so that last-bit libm differences do not
+//! bridge, rubble-pile and pond stages produce. Floats are rounded to 6 significant figures so that last-bit libm differences do not
 //! flip a snapshot; a real change of a number shows as a diff to review (`cargo insta review`).
 //! Large point clouds (the LCDB selections) are pinned by count, extremes and a digest.
 
@@ -169,5 +169,14 @@ fn stage_values_snapshots() {
             }
         }
         insta::assert_yaml_snapshot!("rubble_pile_runs", Value::Object(runs));
+        // The quick pond: each settle's and pull's numbers, and the summary over them.
+        insta::assert_yaml_snapshot!("pond", rounded(&read("pond", "values.json")));
+        let mut runs = serde_json::Map::new();
+        for e in &report.events {
+            if e.stage.starts_with("pond_settle.") || e.stage.starts_with("pond_pull.") {
+                runs.insert(e.stage.clone(), rounded(&read(&e.stage, "values.json")));
+            }
+        }
+        insta::assert_yaml_snapshot!("pond_runs", Value::Object(runs));
     });
 }

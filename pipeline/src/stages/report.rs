@@ -170,7 +170,12 @@ pub fn params(config: &Config) -> Value {
                    "rubble_pile": {"enabled": config.profile.rubble_pile.enabled,
                                    "seeds": config.profile.rubble_pile.seeds,
                                    "n_boulders": config.profile.rubble_pile.aggregate.n_boulders,
-                                   "steps_per_contact": config.profile.rubble_pile.contact.steps_per_contact}})
+                                   "steps_per_contact": config.profile.rubble_pile.contact.steps_per_contact},
+                   "pond": {"enabled": config.profile.pond.enabled,
+                            "seeds": config.profile.pond.seeds,
+                            "d_min_m": config.profile.pond.spec.d_min_m,
+                            "d_max_m": config.profile.pond.spec.d_max_m,
+                            "steps_per_contact": config.profile.pond.contact.steps_per_contact}})
         }
         Err(e) => json!({"error": format!("{e:#}")}),
     }
@@ -304,14 +309,30 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         rpp["seeds"].as_array().map_or(0, Vec::len),
         rpp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
     );
+    let pp = &input.params["pond"];
+    let pond_run = pp["enabled"].as_bool() == Some(true);
+    let pond_paper_grains = pp["d_min_m"].as_f64() == Some(0.02) && pp["d_max_m"].as_f64() == Some(0.03);
+    let pond_source = format!(
+        "sim: {profile} profile, {}–{} cm grains, {} seed(s), dt = t_c/{}",
+        pp["d_min_m"].as_f64().unwrap_or(f64::NAN) * 100.0,
+        pp["d_max_m"].as_f64().unwrap_or(f64::NAN) * 100.0,
+        pp["seeds"].as_array().map_or(0, Vec::len),
+        pp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
+    );
     // A simulated row's stage: whether this profile runs it, and where its numbers come from.
     let simulation = |stage: &str| -> Option<(bool, &str)> {
         match stage {
             "bridges" => Some((bridges_run, sim_source.as_str())),
             "rubble_pile" => Some((rp_run, rp_source.as_str())),
+            "pond" => Some((pond_run, pond_source.as_str())),
             _ => None,
         }
     };
+    if !pond_run {
+        writeln!(md, "> **The regolith pond (§4.4.1, Figs. 9–10) was not run in this profile** (`pond.enabled = false`). Its rows show `not run`.\n")?;
+    } else if !pond_paper_grains {
+        writeln!(md, "> Pond numbers here come from **{pond_source}**, not the paper's 2–3 cm grains: they exercise every stage and figure, and their differences from the paper are not a replication result.\n")?;
+    }
     if !rp_run {
         writeln!(md, "> **Rubble-pile simulations (§4.4.2, Fig. 11) were not run in this profile** (`rubble_pile.enabled = false`). Their rows show `not run`.\n")?;
     } else if rpp["n_boulders"].as_u64() != Some(2000) {
@@ -515,6 +536,9 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     if let Some(b) = values("bridges") {
         bridges_section(&mut md, &b, values("strength").as_ref())?;
     }
+    if let Some(r) = values("pond") {
+        pond_section(&mut md, &r, &pond_source)?;
+    }
     if let Some(r) = values("rubble_pile") {
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
@@ -574,6 +598,17 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
             )?;
         }
     }
+    if input.upstream.contains_key("fig_pond") {
+        writeln!(md, "### Figs. 9–10: the boulder in a regolith pond ({pond_source})\n")?;
+        for (n, what) in [
+            ("fig9_settled", "Fig. 9: the settled pond, slice through the axis"),
+            ("fig9_pulled", "Fig. 9: the end of the pull"),
+            ("fig10", "Fig. 10: net force against the boulder's rise, beside the L4 2–3 bridge"),
+        ] {
+            writeln!(md, "![{what}](../fig_pond/{n}.png) [SVG](../fig_pond/{n}.svg)\n")?;
+        }
+        writeln!(md, "The pond's states are `../fig_pond/fig9_settled.vtk` and `fig9_pulled.vtk`, and every pond's `../pond_settle.*/pond.vtk` and `../pond_pull.*/final.vtk` (ParaView: Glyph filter, scale by `radius`; group 1 is the boulder).\n")?;
+    }
     if input.upstream.contains_key("fig_rubble_pile") {
         writeln!(md, "### Fig. 11: rubble-pile spin-up ({rp_source})\n")?;
         writeln!(
@@ -609,6 +644,57 @@ fn ens(v: &Value, ptr: &str, scale: f64) -> String {
         x.get("sd").and_then(Value::as_f64).map(|m| m * scale),
         x.get("n").and_then(Value::as_u64),
     )
+}
+
+/// §4.4.1: the boulder pulled out of a regolith pond, beside the paper's 0.04 N, the L4 2–3
+/// bridge and the effective-area model.
+fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
+    writeln!(md, "\n## The boulder in a regolith pond (§4.4.1, Figs. 9–10) — {source}\n")?;
+    writeln!(md, "A 1 m boulder (the bridges') half-immersed in a hemispherical bowl of cohesive grains (C_s = 1, 1/d law) in a uniform 1 milli-g field, pulled vertically. Terms declared by the scene: contacts (linear spring–dashpot, tangential spring with the adhesive Coulomb cap, van der Waals cohesion between grains and grain–boulder), the uniform field, a non-cohesive bowl wall; no self-gravity, no periodic box. The weight (16.4 N) comes off along a 20 s raised cosine, then Δf = F − W grows from one grain–boulder bond with an e-folding time of 20 s (crates/experiments/src/pond/pull.rs says why). Detachment is read two ways: Δf when the boulder has risen half a smallest grain (the paper's \"force at which the boulder begins to move significantly\"), and the largest downward pull of the grains on the boulder over every step.\n")?;
+    writeln!(md, "| container radius [m] | Δf at onset [N] | largest regolith tension [N] | grains lifted out | all out | all settled |\n|---|---|---|---|---|---|")?;
+    for c in r["containers"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            c["radius_m"],
+            ens(c, "/onset_delta_f_n", 1.0),
+            ens(c, "/max_tension_n", 1.0),
+            ens(c, "/grains_lifted", 1.0),
+            c["all_out"],
+            c["all_settled"]
+        )?;
+    }
+    for c in r["container_independence"].as_array().into_iter().flatten() {
+        writeln!(
+            md,
+            "\nContainer {} m against the base: difference {} N, 2 standard errors {} N: **{}**.",
+            c["radius_m"],
+            c["difference_n"].as_f64().map_or("—".into(), sig),
+            c["two_standard_errors_n"].as_f64().map_or("—".into(), sig),
+            c["verdict"].as_str().unwrap_or("?")
+        )?;
+    }
+    let rc = &r["rate_check"];
+    if !rc.is_null() {
+        let o = |k: usize| rc["onset_delta_f_n"][k].as_f64().map_or("—".into(), sig);
+        writeln!(md, "\nRate check (first pond, e-folding time × {}): Δf at onset {} N → {} N (relative change {}); largest tension {} N → {} N.",
+            rc["factor"], o(0), o(1),
+            rc["relative_change"].as_f64().map_or("—".into(), sig),
+            rc["max_tension_n"][0].as_f64().map_or("—".into(), sig),
+            rc["max_tension_n"][1].as_f64().map_or("—".into(), sig))?;
+    }
+    let m = &r["effective_area_model"];
+    let show = |v: &Value| v.as_f64().map_or("not run in this profile".to_string(), sig);
+    writeln!(md, "\n| quantity | paper | simulated |\n|---|---|---|")?;
+    writeln!(md, "| net detachment force | {} N | {} N |", r["paper_detachment_n"], show(&r["detachment_n"]))?;
+    writeln!(md, "| largest force to break the L4 2–3 bridge | {} N | {} N |", r["paper_l4_bridge_n"], show(&r["our_l4_bridge_max_delta_f_n"]))?;
+    writeln!(md, "| pond ÷ L4 2–3 bridge | {} | {} |", sig(r["paper_ratio_to_l4"].as_f64().unwrap_or(f64::NAN)), show(&r["our_ratio_to_l4"]))?;
+    writeln!(md, "| effective-area model 2πR² s_yy / r̄ | {} N (printed s_yy = {} N/m) | {} (our s_yy = {}) |",
+        sig(m["force_printed_s_yy_n"].as_f64().unwrap_or(f64::NAN)), m["printed_s_yy_n_per_m"],
+        m["force_our_s_yy_n"].as_f64().map_or("—".into(), |f| format!("{} N", sig(f))),
+        m["our_s_yy_n_per_m"].as_f64().map_or("not run".into(), |s| format!("{} N/m", sig(s))))?;
+    writeln!(md, "\nA negative Δf at onset means the boulder began to rise before its weight was fully compensated: the grains under it push it up (the bed's elastic rebound and its granular buoyancy) harder than the cohesion holds it. The model's force uses this profile's mean grain radius, {} m.\n", sig(m["mean_grain_radius_m"].as_f64().unwrap_or(f64::NAN)))?;
+    Ok(())
 }
 
 /// §4.4.2: the simulated aggregates, Table 1 from them, and the spin-up results with the

@@ -102,8 +102,9 @@ pub struct PullSample {
     pub delta_f_n: f64,
     /// Downward force of the grains on the boulder (the regolith's tension) \[N\].
     pub regolith_tension_n: f64,
-    /// Boulder rise since the pull began \[m\].
+    /// Boulder rise since the pull began \[m\], and its vertical velocity \[m/s\].
     pub rise_m: f64,
+    pub boulder_velocity_m_s: f64,
     /// Grain–boulder contacts in tension and compression.
     pub boulder_tension_contacts: u32,
     pub boulder_compression_contacts: u32,
@@ -256,6 +257,7 @@ fn sample(sim: &super::prepare::PondSim, at: Crossing, tension: f64) -> PullSamp
         delta_f_n: at.delta_f_n,
         regolith_tension_n: tension,
         rise_m: at.rise_m,
+        boulder_velocity_m_s: sim.bodies.vel[BOULDER].z,
         boulder_tension_contacts: bt,
         boulder_compression_contacts: bc,
         grain_tension_contacts: gt,
