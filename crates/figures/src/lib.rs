@@ -468,6 +468,17 @@ fn draw_any<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> 
     }
 }
 
+/// A linear axis's tick that is zero but for round-off in plotters' key points (e.g. −1.1e-16
+/// on a range −0.7..0.7) is zero.
+fn snap_zero(v: f64, axis: &Axis) -> f64 {
+    let span = (axis.range.1 - axis.range.0).abs();
+    if !axis.log && v.abs() < 1e-9 * span {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// Tick label: plain decimals without trailing zeros, scientific outside 1e-3..1e5.
 pub fn format_tick(v: f64) -> String {
     if v == 0.0 {
@@ -536,8 +547,8 @@ where
         .y_desc(&fig.y.label)
         .axis_desc_style(label_font)
         .label_style(tick_font)
-        .x_label_formatter(&|v| format_tick(*v))
-        .y_label_formatter(&|v| format_tick(*v))
+        .x_label_formatter(&|v| format_tick(snap_zero(*v, &fig.x)))
+        .y_label_formatter(&|v| format_tick(snap_zero(*v, &fig.y)))
         .x_labels(10)
         .y_labels(10)
         .light_line_style(RGBColor(242, 242, 242))
@@ -924,6 +935,15 @@ mod tests {
         let fig = small(true, vec![]);
         let pieces = fig.clip_line(&[(0.001, 0.001), (1e4, 1e4)]);
         assert!((pieces[0][0].0 - 0.1).abs() < 1e-12 && (pieces[0][1].0 - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_round_off_zero_tick_reads_zero() {
+        let axis = Axis::linear("x", -0.7, 0.7);
+        assert_eq!(format_tick(snap_zero(-1.1102230246251565e-16, &axis)), "0");
+        assert_eq!(format_tick(snap_zero(0.2, &axis)), "0.2");
+        let tiny = Axis::linear("x", 0.0, 1e-12);
+        assert_eq!(format_tick(snap_zero(1e-13, &tiny)), "1e-13");
     }
 
     #[test]

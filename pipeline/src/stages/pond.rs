@@ -433,7 +433,7 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
         })
         .collect();
     for (label, when, pos) in [
-        ("settled", "settled, before the pull", &state.pos),
+        ("settled", "settled", &state.pos),
         ("pulled", "end of the pull", &first.final_pos),
     ] {
         let (mut centres, mut radii, mut colors) = (vec![], vec![], vec![]);
@@ -454,7 +454,7 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
             &mut out,
             &format!("fig9_{label}"),
             &Figure {
-                title: format!("Fig. 9: boulder in a regolith pond (slice y = 0), {when}"),
+                title: format!("Fig. 9: pond, slice y = 0, {when}"),
                 x: Axis::linear("x [m]", -half, half),
                 y: Axis::linear("z [m]", -half, half),
                 layers: vec![
