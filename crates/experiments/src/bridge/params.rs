@@ -2,7 +2,8 @@
 
 use crate::error::{invalid, Result};
 use rubble_dem::{
-    Adhesion, ContactLaw, FrictionCap, LinearHistory, NormalSpringDashpot, VanDerWaals,
+    Adhesion, ContactLaw, FrictionCap, LinearHistory, NoCohesion, NormalSpringDashpot,
+    VanDerWaals,
 };
 use serde::{Deserialize, Serialize};
 
@@ -142,6 +143,17 @@ impl ContactParams {
                 },
                 friction_cap: self.friction_cap,
             },
+        }
+    }
+
+    /// The engine's contact law without a cohesion term (the non-cohesive control): the same
+    /// bits as [`Self::law`]`(0.0)`, whose zero cohesion adds exact zeros, without evaluating it.
+    pub fn dry_law(&self) -> ContactLaw<LinearHistory, NoCohesion> {
+        let l = self.law(0.0);
+        ContactLaw {
+            normal: l.normal,
+            tangential: l.tangential,
+            cohesion: NoCohesion,
         }
     }
 

@@ -2,13 +2,13 @@
 //! to their mutual gravitational attraction, +10 % every 5 s, continuing after breakage.
 
 use super::analysis::{elastic_stretch_limit_m, onset_threshold_m};
-use super::state::{sim_from_state, BridgeSim, SettledState};
+use super::state::{sim_from_state, BridgeSimOf, SettledState};
 use super::system::{BOTTOM, BOULDER_RADIUS_M, BOX_M, TOP};
 use super::Progress;
 use crate::error::{invalid, Result};
 use glam::DVec3;
 use rubble_dem::neighbor::separation;
-use rubble_dem::{ContactKind, ExternalLoad, Schedule};
+use rubble_dem::{CohesionModel, ContactKind, ContactLaw, ExternalLoad, LinearHistory, Schedule};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 
@@ -244,7 +244,7 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
 }
 
 /// Contact statistics of the current force evaluation.
-fn sample(sim: &BridgeSim, t_s: f64, f_pull: f64, d0: f64) -> PullSample {
+fn sample<C: CohesionModel>(sim: &BridgeSimOf<C>, t_s: f64, f_pull: f64, d0: f64) -> PullSample {
     let b = &sim.bodies;
     let nl = &sim.ws.nlist;
     let n = b.len();
@@ -307,7 +307,7 @@ fn sample(sim: &BridgeSim, t_s: f64, f_pull: f64, d0: f64) -> PullSample {
     }
 }
 
-fn snapshot(sim: &BridgeSim, label: String, t_s: f64) -> NetworkSnapshot {
+fn snapshot<C: CohesionModel>(sim: &BridgeSimOf<C>, label: String, t_s: f64) -> NetworkSnapshot {
     let nl = &sim.ws.nlist;
     let contacts = (0..nl.len())
         .filter(|&p| sim.ws.pair_kind[p] != ContactKind::None)
@@ -337,20 +337,28 @@ pub fn pull(
     protocol: &PullProtocol,
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<PullRecord> {
-    rubble_dem::on_pool_worker(|| pull_on_worker(settled, cs, protocol, progress))
+    rubble_dem::on_pool_worker(|| {
+        protocol.validate()?;
+        if !(cs >= 0.0 && cs.is_finite()) {
+            return Err(invalid("cs", cs, "finite and >= 0"));
+        }
+        // A pull without cohesion (the non-cohesive control) compiles no cohesion term.
+        if cs == 0.0 {
+            pull_on_worker(settled.params.dry_law(), settled, cs, protocol, progress)
+        } else {
+            pull_on_worker(settled.params.law(cs), settled, cs, protocol, progress)
+        }
+    })
 }
 
-fn pull_on_worker(
+pub(crate) fn pull_on_worker<C: CohesionModel>(
+    law: ContactLaw<LinearHistory, C>,
     settled: &SettledState,
     cs: f64,
     protocol: &PullProtocol,
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<PullRecord> {
-    protocol.validate()?;
-    if !(cs >= 0.0 && cs.is_finite()) {
-        return Err(invalid("cs", cs, "finite and >= 0"));
-    }
-    let mut sim = sim_from_state(settled, cs)?;
+    let mut sim = sim_from_state(settled, law)?;
     let b = &sim.bodies;
     let d0 = b.pos[TOP].z - b.pos[BOTTOM].z;
     let f0 = rubble_gravity::G_SI * b.mass[TOP] * b.mass[BOTTOM] / (d0 * d0);
@@ -370,7 +378,7 @@ fn pull_on_worker(
     let d_max = settled.system.d_max_m;
     let onset_floor = protocol.onset_floor_m.max(elastic_stretch_limit_m(
         settled.system.layers,
-        sim.law.cohesion.model.hamaker_n_m * sim.law.cohesion.model.scale,
+        settled.params.hamaker_n_m * cs,
         0.5 * d_max,
         sim.law.normal.kn_n_m,
     ));
@@ -459,7 +467,7 @@ fn pull_on_worker(
     snaps.push(snapshot(&sim, "final".into(), sim.time_s));
     Ok(PullRecord {
         cs,
-        hamaker_effective_n_m: sim.law.cohesion.model.hamaker_n_m * sim.law.cohesion.model.scale,
+        hamaker_effective_n_m: settled.params.hamaker_n_m * cs,
         protocol: protocol.clone(),
         dt_s: sim.dt_s,
         f0_n: f0,

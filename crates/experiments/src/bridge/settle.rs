@@ -27,13 +27,16 @@
 //! of the pull, which builds its simulation without it.
 use super::params::ContactParams;
 use super::state::{
-    build_sim, shear_entries, BridgeSim, SettleReport, SettleSnapshot, SettledState,
+    build_sim, shear_entries, BridgeSimOf, SettleReport, SettleSnapshot, SettledState,
 };
 use super::system::{BridgeSystem, BOTTOM, TOP};
 use super::Progress;
 use crate::error::{invalid, Result};
 use glam::DVec3;
-use rubble_dem::{Constraint, ContactKind, LocalDamping, SimState, ViscousDamping};
+use rubble_dem::{
+    CohesionModel, Constraint, ContactKind, ContactLaw, LinearHistory, LocalDamping, SimState,
+    ViscousDamping,
+};
 use serde::{Deserialize, Serialize};
 
 /// When to stop settling.
@@ -201,7 +204,7 @@ impl SettleOptions {
 
 /// Stop every movable body whose velocity points against its net force (axis bodies: along the
 /// axis, which is all they can move along).
-fn quench(sim: &mut BridgeSim) {
+fn quench<C: CohesionModel>(sim: &mut BridgeSimOf<C>) {
     let b = &mut sim.bodies;
     for i in 0..b.len() {
         if b.vel[i].dot(b.force[i]) < 0.0 {
@@ -212,7 +215,7 @@ fn quench(sim: &mut BridgeSim) {
 }
 
 /// Touching pairs at the current force evaluation: (grain–grain, grain–boulder).
-fn contact_counts(sim: &BridgeSim) -> (u32, u32) {
+fn contact_counts<C: CohesionModel>(sim: &BridgeSimOf<C>) -> (u32, u32) {
     let nl = &sim.ws.nlist;
     let (mut gg, mut gb) = (0, 0);
     for p in 0..nl.len() {
@@ -230,7 +233,7 @@ fn contact_counts(sim: &BridgeSim) -> (u32, u32) {
 
 /// Stop a boulder moving against its net axial force (the release phase: only the boulders'
 /// slow ringing on the grains' springs is removed; the grains move freely).
-fn quench_boulders(sim: &mut BridgeSim) {
+fn quench_boulders<C: CohesionModel>(sim: &mut BridgeSimOf<C>) {
     let b = &mut sim.bodies;
     for i in [BOTTOM, TOP] {
         if b.vel[i].dot(b.force[i]) < 0.0 {
@@ -330,11 +333,19 @@ pub fn settle_resumable(
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<SettledState> {
     rubble_dem::on_pool_worker(|| {
-        settle_on_worker(system, params, options, resume, checkpoints, progress)
+        // A packing settled without cohesion compiles no cohesion term.
+        let cs = system.settle_cs();
+        if cs == 0.0 {
+            settle_on_worker(params.dry_law(), system, params, options, resume, checkpoints, progress)
+        } else {
+            let law = params.law(cs);
+            settle_on_worker(law, system, params, options, resume, checkpoints, progress)
+        }
     })
 }
 
-fn settle_on_worker(
+fn settle_on_worker<C: CohesionModel>(
+    law: ContactLaw<LinearHistory, C>,
     system: &BridgeSystem,
     params: &ContactParams,
     options: &SettleOptions,
@@ -358,7 +369,7 @@ fn settle_on_worker(
             bodies.set_constraint(k, Constraint::Fixed);
         }
     }
-    let mut sim = build_sim(bodies, system, params, system.settle_cs(), None)?;
+    let mut sim = build_sim(bodies, system, params, law, None)?;
     let damping = (options.damping_per_s > 0.0).then_some(ViscousDamping {
         rate_per_s: options.damping_per_s,
     });
@@ -395,7 +406,7 @@ fn settle_on_worker(
     // Snapshots are taken in time order, so those already taken are the first ones.
     let mut pending = times.into_iter().skip(st.snapshots.len()).peekable();
     // A snapshot is taken at the first step whose time is within half a step of (or past) t.
-    let mut take = |sim: &BridgeSim, snapshots: &mut Vec<SettleSnapshot>| {
+    let mut take = |sim: &BridgeSimOf<C>, snapshots: &mut Vec<SettleSnapshot>| {
         while let Some(&t) = pending.peek() {
             if sim.time_s + 0.5 * sim.dt_s < t {
                 break;
@@ -521,4 +532,58 @@ fn settle_on_worker(
             history: st.history,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bridge::{pull, Fidelity, PullProtocol};
+
+    /// The non-cohesive control compiles no cohesion term (`NoCohesion`), and that changes no
+    /// bit against the van der Waals term at C_s = 0 it replaced: the archived dry settles stay
+    /// valid. The pull of that packing with C_s = 0 dispatches the same way.
+    #[test]
+    fn the_dry_control_without_a_cohesion_term_is_the_zero_scaled_one_bit_for_bit() {
+        let sys = BridgeSystem::paper(1, 0.02, 0.03, false, 1)
+            .unwrap()
+            .with_fidelity(Fidelity::Quick {
+                grains_per_layer: 40,
+            })
+            .unwrap();
+        let params = ContactParams::paper_default();
+        let opts = SettleOptions {
+            max_time_s: 150.0,
+            snapshot_times_s: vec![],
+            ..SettleOptions::quick()
+        };
+        let dry = settle(&sys, &params, &opts, &mut |_| {}).unwrap();
+        let zero = settle_on_worker(
+            params.law(0.0),
+            &sys,
+            &params,
+            &opts,
+            None,
+            &mut NoCheckpoints,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(dry, zero);
+        let protocol = PullProtocol {
+            max_time_s: 60.0,
+            ..PullProtocol::quick()
+        };
+        let a = pull(&dry, 0.0, &protocol, &mut |_| {}).unwrap();
+        let b = crate::bridge::pull::pull_on_worker(
+            params.law(0.0),
+            &dry,
+            0.0,
+            &protocol,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            serde_json::to_string(&b).unwrap()
+        );
+    }
 }

@@ -5,14 +5,19 @@ use super::system::{BridgeSystem, BOULDER_GROUP, BOX_M};
 use crate::error::Result;
 use glam::DVec3;
 use rubble_dem::{
-    time_step_info, Adhesion, Bodies, BodyTerms, Constraint, GravityTerm, LinearHistory,
-    PeriodicBox, Simulation, VanDerWaals,
+    time_step_info, Adhesion, Bodies, BodyTerms, CohesionModel, Constraint, ContactLaw,
+    GravityTerm, LinearHistory, PeriodicBox, Simulation, VanDerWaals,
 };
 use serde::{Deserialize, Serialize};
 
-/// The engine simulation type of every bridge run (cohesion off = `VanDerWaals` with scale 0;
-/// the friction cap is [`ContactParams::friction_cap`]).
+/// The engine simulation of a cohesive bridge run (the friction cap is
+/// [`ContactParams::friction_cap`]). A run without cohesion (C_s = 0: the non-cohesive control)
+/// is a `Simulation<LinearHistory, NoCohesion>` instead, so its cohesion term is never compiled
+/// in, not evaluated as zero (see [`ContactParams::dry_law`]).
 pub type BridgeSim = Simulation<LinearHistory, Adhesion<VanDerWaals>>;
+
+/// A bridge simulation with any cohesion slot.
+pub type BridgeSimOf<C> = Simulation<LinearHistory, C>;
 
 /// Accumulated tangential displacement of one touching pair.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -169,15 +174,14 @@ pub(crate) fn bodies_from_arrays(
 /// Build the engine simulation: exact (or configured) self-gravity among all bodies, contacts
 /// periodic in the paper's box, cohesion A_h × `cs` (0: none). `dt_s = None`: t_c/steps_per_contact.
 /// The caller chooses `cs`: a packing settled dry may be pulled cohesive (the preparation check).
-pub(crate) fn build_sim(
+pub(crate) fn build_sim<C: CohesionModel>(
     bodies: Bodies,
     system: &BridgeSystem,
     params: &ContactParams,
-    cs: f64,
+    law: ContactLaw<LinearHistory, C>,
     dt_s: Option<f64>,
-) -> Result<BridgeSim> {
+) -> Result<BridgeSimOf<C>> {
     params.validate()?;
-    let law = params.law(cs);
     let mut gravity = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, system.gravity.mode);
     gravity.refresh_every = system.gravity.refresh_every;
     if system.gravity.boulders_every_step {
@@ -211,7 +215,7 @@ pub(crate) fn build_sim(
 }
 
 /// Shear histories of touching pairs, in pair order.
-pub(crate) fn shear_entries(sim: &BridgeSim) -> Vec<ShearEntry> {
+pub(crate) fn shear_entries<C: CohesionModel>(sim: &BridgeSimOf<C>) -> Vec<ShearEntry> {
     let nl = &sim.ws.nlist;
     (0..nl.len())
         .filter(|&p| nl.state[p].shear != DVec3::ZERO)
@@ -223,10 +227,14 @@ pub(crate) fn shear_entries(sim: &BridgeSim) -> Vec<ShearEntry> {
         .collect()
 }
 
-/// Rebuild the simulation of a settled state and restore its shear histories.
-pub(crate) fn sim_from_state(s: &SettledState, cs: f64) -> Result<BridgeSim> {
+/// Rebuild the simulation of a settled state with contact law `law` and restore its shear
+/// histories.
+pub(crate) fn sim_from_state<C: CohesionModel>(
+    s: &SettledState,
+    law: ContactLaw<LinearHistory, C>,
+) -> Result<BridgeSimOf<C>> {
     let bodies = bodies_from_arrays(&s.pos, &s.vel, &s.omega, &s.radius, &s.mass);
-    let mut sim = build_sim(bodies, &s.system, &s.params, cs, Some(s.dt_s))?;
+    let mut sim = build_sim(bodies, &s.system, &s.params, law, Some(s.dt_s))?;
     {
         let nl = &mut sim.ws.nlist;
         for e in &s.shear {
