@@ -115,7 +115,7 @@ fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            8, // v8: the spin table's relaxation column; v7: the rubble-pile section and rows
+            9, // v9: the scenes-and-terms table, the pond section; v8: the spin table's relaxation column
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,
