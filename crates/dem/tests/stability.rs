@@ -252,3 +252,100 @@ fn undamped_energy_drift_over_1e5_steps_is_bounded() {
         "drift grows: {early:e} → {late:e}"
     );
 }
+
+/// The hard cases on one and on two threads end in the same bytes: the stiff periodic packing
+/// (512 bodies, two blocks of the force pass) and 600 grains 1000 × smaller than a fixed
+/// boulder falling onto it in 1 milli-g (the neighbour grid's worst size ratio), where no grain
+/// tunnels into the boulder either.
+#[test]
+fn hard_cases_give_the_same_bytes_on_one_and_two_threads() {
+    let on = |threads: usize, f: &(dyn Fn() -> String + Sync)| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(f)
+    };
+    let stiff = || {
+        let mut b = Bodies::new();
+        let mut rng = rubble_dem::rng::SplitMix64::new(5);
+        let a = 0.0199;
+        for k in 0..512 {
+            let (x, y, z) = (k % 8, (k / 8) % 8, k / 64);
+            let v = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * 0.01;
+            b.push_sphere(
+                DVec3::new(x as f64, y as f64, z as f64) * a,
+                v,
+                0.01,
+                RHO,
+                0,
+                0,
+                Constraint::Free,
+            );
+        }
+        let pbc = PeriodicBox {
+            lo: DVec3::splat(-0.5 * a),
+            hi: DVec3::splat(7.5 * a),
+            periodic: [true; 3],
+        };
+        let mut sim = Simulation::new(
+            b,
+            law(500.0, 0.0),
+            vec![],
+            BodyTerms::default(),
+            Some(pbc),
+            None,
+            2e-3,
+        )
+        .unwrap();
+        sim.run(2000).unwrap();
+        format!("{:?}", sim.save_state()) // Debug prints every f64 exactly (round-trip)
+    };
+    let rain = || {
+        let (big, r, g) = (0.5, 0.5e-3, 9.81e-3);
+        let mut b = Bodies::new();
+        b.push_sphere(DVec3::ZERO, DVec3::ZERO, big, RHO, 1, 0, Constraint::Fixed);
+        // A Fibonacci spiral on the upper cap, one grain diameter clear of the surface.
+        let n = 600;
+        let golden = PI * (3.0 - 5f64.sqrt());
+        for k in 0..n {
+            let z = 1.0 - 0.3 * (k as f64 + 0.5) / n as f64;
+            let rho = (1.0 - z * z).sqrt();
+            let phi = golden * k as f64;
+            let dir = DVec3::new(rho * phi.cos(), rho * phi.sin(), z);
+            b.push_sphere(dir * (big + 3.0 * r), DVec3::ZERO, r, RHO, 0, 0, Constraint::Free);
+        }
+        let m = RHO * 4.0 / 3.0 * PI * r.powi(3);
+        let kn = m * g / (1e-3 * r);
+        let terms = BodyTerms {
+            uniform_g: Some(DVec3::new(0.0, 0.0, -g)),
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(
+            b,
+            law(kn, 2.0 * (kn / m).sqrt()),
+            vec![],
+            terms,
+            None,
+            None,
+            0.2 * r,
+        )
+        .unwrap();
+        for _ in 0..10 {
+            sim.run(500).unwrap();
+            for i in 1..sim.bodies.len() {
+                let gap = sim.bodies.pos[i].length() - big - r;
+                assert!(gap > -0.05 * r, "grain {i} tunnels: gap {gap}");
+            }
+        }
+        // They landed: most grains touch the boulder.
+        assert!(sim.contact_counts().compression > 300, "{:?}", sim.contact_counts());
+        format!("{:?}", sim.save_state()) // Debug prints every f64 exactly (round-trip)
+    };
+    for (name, case) in [
+        ("stiff packing", &stiff as &(dyn Fn() -> String + Sync)),
+        ("1000:1 rain", &rain),
+    ] {
+        assert!(on(1, case) == on(2, case), "{name}: the thread count changed bits");
+    }
+}
