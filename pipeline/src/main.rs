@@ -94,11 +94,12 @@ enum Command {
         /// Thread counts (LAMMPS: MPI ranks), comma-separated, each 1–1024.
         #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = count_1_to_1024())]
         threads: Vec<usize>,
-        /// Cases, comma-separated: settling, settled, grav-direct, grav-tree, grav-direct-k10.
+        /// Cases, comma-separated: settling, settled, settled-vdw (the cohesion term), grav-direct,
+        /// grav-tree, grav-direct-k10.
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "settling,settled,grav-direct,grav-tree,grav-direct-k10"
+            default_value = "settling,settled,settled-vdw,grav-direct,grav-tree,grav-direct-k10"
         )]
         cases: Vec<String>,
         /// Run LAMMPS: auto (when `lmp` is on PATH), never, require.

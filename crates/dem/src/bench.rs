@@ -9,7 +9,10 @@
 //! [`central_pull`].
 
 use crate::bodies::{Bodies, Constraint};
-use crate::contact::{ContactLaw, LinearHistory, NoCohesion, NormalSpringDashpot};
+use crate::contact::{
+    Adhesion, CohesionModel, ContactLaw, FrictionCap, LinearHistory, NoCohesion,
+    NormalSpringDashpot, VanDerWaals,
+};
 use crate::error::{invalid, io_err, DemError, Result};
 use crate::gravity::{GravityMode, GravityTerm};
 use crate::io::{read_lammps_data, write_lammps_data, LammpsData};
@@ -109,6 +112,9 @@ pub enum BenchCase {
     Settling,
     /// Contacts only, on the pile left by the settling run — LAMMPS `settled_A`.
     Settled,
+    /// The settled pile with the van der Waals cohesion slot declared (the paper's A_h, C_s = 1,
+    /// adhesive friction cap): what the cohesion term costs beside `settled` (no LAMMPS peer).
+    SettledCohesive,
     /// Settled pile + exact direct N² self-gravity every step — LAMMPS `gravfull` / `grav`.
     GravityDirect,
     /// Settled pile + Barnes–Hut self-gravity, θ = 0.5.
@@ -119,9 +125,10 @@ pub enum BenchCase {
 
 impl BenchCase {
     /// All cases, in report order.
-    pub const ALL: [BenchCase; 5] = [
+    pub const ALL: [BenchCase; 6] = [
         BenchCase::Settling,
         BenchCase::Settled,
+        BenchCase::SettledCohesive,
         BenchCase::GravityDirect,
         BenchCase::GravityTree,
         BenchCase::GravityDirectRefresh10,
@@ -132,6 +139,7 @@ impl BenchCase {
         match self {
             BenchCase::Settling => "settling",
             BenchCase::Settled => "settled",
+            BenchCase::SettledCohesive => "settled-vdw",
             BenchCase::GravityDirect => "grav-direct",
             BenchCase::GravityTree => "grav-tree",
             BenchCase::GravityDirectRefresh10 => "grav-direct-k10",
@@ -147,14 +155,14 @@ impl BenchCase {
                 invalid(
                     "bench case",
                     s,
-                    "one of settling, settled, grav-direct, grav-tree, grav-direct-k10",
+                    "one of settling, settled, settled-vdw, grav-direct, grav-tree, grav-direct-k10",
                 )
             })
     }
 
     fn gravity(self) -> Option<(GravityMode, u32)> {
         match self {
-            BenchCase::Settling | BenchCase::Settled => None,
+            BenchCase::Settling | BenchCase::Settled | BenchCase::SettledCohesive => None,
             BenchCase::GravityDirect => Some((GravityMode::Direct, 1)),
             BenchCase::GravityTree => Some((
                 GravityMode::Tree {
@@ -362,6 +370,38 @@ impl fmt::Display for BenchReport {
             "ratio = engine / LAMMPS at equal threads = MPI ranks; Z = 2 contacts / N at the end; \
              * N(N-1)/2 gravity pairs per refresh over the whole step time (contacts included)"
         )?;
+        // What each declared term costs: the time per step of each case over `settled` (contacts
+        // only, the same pile) at the same thread count, from this one invocation.
+        let per_step = |c: BenchCase, t: usize| {
+            self.rows
+                .iter()
+                .find(|r| r.case == c && r.threads == t)
+                .map(|r| r.engine_s / r.steps as f64)
+        };
+        let threads: Vec<usize> = {
+            let mut t: Vec<usize> = self.rows.iter().map(|r| r.threads).collect();
+            t.sort();
+            t.dedup();
+            t
+        };
+        let costed: Vec<BenchCase> = BenchCase::ALL
+            .into_iter()
+            .filter(|&c| c != BenchCase::Settling && c != BenchCase::Settled)
+            .filter(|&c| self.rows.iter().any(|r| r.case == c))
+            .collect();
+        if self.rows.iter().any(|r| r.case == BenchCase::Settled) && !costed.is_empty() {
+            writeln!(f, "cost per step of each added term, relative to `settled` (contacts only) at the same threads:")?;
+            for c in costed {
+                let cells: Vec<String> = threads
+                    .iter()
+                    .map(|&t| match (per_step(c, t), per_step(BenchCase::Settled, t)) {
+                        (Some(a), Some(b)) => format!("{t} thr: {:.2}x", a / b),
+                        _ => format!("{t} thr: -"),
+                    })
+                    .collect();
+                writeln!(f, "  {:<16} {}", c.name(), cells.join("   "))?;
+            }
+        }
         if !self.gravity_alone.is_empty() {
             writeln!(
                 f,
@@ -395,11 +435,29 @@ impl fmt::Display for BenchReport {
     }
 }
 
-/// The bench scene, built from a LAMMPS data file (lattice or settled pile).
-fn bench_simulation(
+/// Model A with the paper's van der Waals cohesion (A_h = 0.036 N/m, C_s = 1) and the
+/// adhesive friction cap: the bridges' cohesive law on the bench's stiffness.
+pub fn model_a_cohesive_law() -> ContactLaw<LinearHistory, Adhesion<VanDerWaals>> {
+    let a = model_a_law();
+    ContactLaw {
+        normal: a.normal,
+        tangential: a.tangential,
+        cohesion: Adhesion {
+            model: VanDerWaals {
+                hamaker_n_m: 0.036,
+                scale: 1.0,
+            },
+            friction_cap: FrictionCap::AdhesiveNet,
+        },
+    }
+}
+
+/// The bench scene with contact law `law`, built from a LAMMPS data file (lattice or pile).
+fn bench_simulation_with<C: CohesionModel>(
     data: &LammpsData,
     gravity: Option<(GravityMode, u32)>,
-) -> Result<Simulation<LinearHistory, NoCohesion>> {
+    law: ContactLaw<LinearHistory, C>,
+) -> Result<Simulation<LinearHistory, C>> {
     let bodies = bodies_from_lammps(data);
     let mut terms = BodyTerms {
         harmonic: vec![central_pull(BRIDGE_CENTRE, BENCH_GEPS_J_M2)],
@@ -413,13 +471,21 @@ fn bench_simulation(
     }
     Simulation::new(
         bodies,
-        model_a_law(),
+        law,
         bridge_walls(&BOULDER_CENTRES, BOULDER_RADIUS_M),
         terms,
         Some(periodic_box(data)),
         Some(BENCH_DT_S),
         BENCH_SKIN_M,
     )
+}
+
+/// The bench scene with model A (no cohesion slot).
+fn bench_simulation(
+    data: &LammpsData,
+    gravity: Option<(GravityMode, u32)>,
+) -> Result<Simulation<LinearHistory, NoCohesion>> {
+    bench_simulation_with(data, gravity, model_a_law())
 }
 
 /// Pile as a LAMMPS data set (what LAMMPS's `read_data settled_A.data` would see).
@@ -449,9 +515,16 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| invalid("threads", threads, &format!("rayon pool failed: {e}")))
 }
 
-fn coordination(sim: &Simulation<LinearHistory, NoCohesion>) -> f64 {
+fn coordination<C: CohesionModel>(sim: &Simulation<LinearHistory, C>) -> f64 {
     let c = sim.contact_counts();
     2.0 * (c.compression + c.tension) as f64 / sim.bodies.len() as f64
+}
+
+/// Runs `steps` timed steps; wall seconds and the coordination at the end.
+fn timed<C: CohesionModel>(mut sim: Simulation<LinearHistory, C>, steps: u64) -> Result<(f64, f64)> {
+    let t0 = Instant::now();
+    sim.run(steps)?;
+    Ok((t0.elapsed().as_secs_f64(), coordination(&sim)))
 }
 
 fn pairs(n: usize) -> f64 {
@@ -617,10 +690,11 @@ pub fn run_bench(
         for &t in &opts.threads {
             tell(format!("{}, {}", case.name(), who(t)), &mut done);
             let mut row = pool(t)?.install(|| -> Result<BenchRow> {
-                let mut sim = bench_simulation(pile, case.gravity())?;
-                let t0 = Instant::now();
-                sim.run(steps)?;
-                let secs = t0.elapsed().as_secs_f64();
+                let (secs, z) = if case == BenchCase::SettledCohesive {
+                    timed(bench_simulation_with(pile, None, model_a_cohesive_law())?, steps)?
+                } else {
+                    timed(bench_simulation(pile, case.gravity())?, steps)?
+                };
                 // The setup evaluation is untimed; the timed steps refresh at steps k, 2k, ...
                 let pairs_per_s = match case.gravity() {
                     Some((GravityMode::Direct, k)) => {
@@ -635,7 +709,7 @@ pub fn run_bench(
                     engine_s: secs,
                     engine_particle_steps_per_s: (n as u64 * steps) as f64 / secs,
                     engine_pairs_per_s: pairs_per_s,
-                    coordination: coordination(&sim),
+                    coordination: z,
                     lammps: None,
                 })
             })?;
@@ -1008,7 +1082,7 @@ mod tests {
         let mut stages = Vec::new();
         let r = run_bench(&o, &mut |p| stages.push(p)).unwrap();
         assert_eq!(r.n_bodies, 5000);
-        assert_eq!(r.rows.len(), 10);
+        assert_eq!(r.rows.len(), 2 * BenchCase::ALL.len());
         assert_eq!(r.gravity_alone.len(), 2);
         assert_eq!(stages.len(), stages.last().unwrap().total);
         for row in &r.rows {
@@ -1034,6 +1108,9 @@ mod tests {
         for c in BenchCase::ALL {
             assert!(text.contains(c.name()), "{text}");
         }
+        // The per-term cost table: every added term against contacts only, per thread count.
+        assert!(text.contains("relative to `settled`"), "{text}");
+        assert!(text.contains("settled-vdw      1 thr:"), "{text}");
         assert!(text.contains("not run (disabled)"));
     }
 }
