@@ -9,4 +9,5 @@ pub mod bundle;
 pub mod cache;
 pub mod config;
 pub mod dag;
+pub mod plan;
 pub mod stages;
