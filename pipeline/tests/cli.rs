@@ -34,7 +34,8 @@ fn scratch(with_data: bool) -> tempfile::TempDir {
         std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
     }
     // The simulations are tested in their crates: here every `enabled = true` ([bridges],
-    // [rubble_pile]) is switched off; a test that needs one switches the first (the bridges) on.
+    // [rubble_pile], [pond]) is switched off; a test that needs one switches the first (the
+    // bridges) on.
     for profile in ["paper", "quick"] {
         let path = dir.path().join(format!("configs/profiles/{profile}.toml"));
         let text = std::fs::read_to_string(&path).unwrap();
@@ -401,6 +402,31 @@ fn missing_data_fails_population_only_with_instructions() {
     assert!(err.contains("skipped  fig_population"), "{err}");
     let report = std::fs::read_to_string(root.path().join("out/quick/report/REPORT.md")).unwrap();
     assert!(report.contains("Not available in this run"));
+}
+
+/// `plan` costs every stage the cache recorded: after a run nothing remains, the whole DAG's
+/// work is the recorded times' sum, and the wall time on many slots is the critical path.
+#[test]
+fn plan_costs_the_recorded_stages_and_predicts_the_wall_time() {
+    let root = scratch(true);
+    assert!(
+        rubble(root.path(), &["run", "--profile", "quick", "report"])
+            .status
+            .success()
+    );
+    let o = rubble(
+        root.path(),
+        &["plan", "--profile", "quick", "--nodes", "1,64", "--cores", "2"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("0 to run"), "{out}");
+    assert!(out.contains("what remains: 0.00 core-hours"), "{out}");
+    assert!(out.contains("critical path") && out.contains("report"), "{out}");
+    assert!(out.contains("0 without any estimate"), "{out}");
+    let o = rubble(root.path(), &["plan", "--profile", "quick", "--cores", "0"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--cores"), "{}", stderr(&o));
 }
 
 #[test]
