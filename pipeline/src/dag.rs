@@ -85,6 +85,10 @@ pub struct StageInput<'a> {
     pub params: &'a serde_json::Value,
     /// Upstream stage → its output files. Optional upstreams that failed are absent.
     pub upstream: &'a BTreeMap<String, Outputs>,
+    /// Upstream stage → the wall time its cache entry recorded \[s\] (this run's, or the run that
+    /// made the entry). Machine- and load-dependent: a stage that reads it (the accuracy study's
+    /// cost) writes it only to a `timing.json`, never to the `values.json` that snapshots pin.
+    pub upstream_elapsed_s: &'a BTreeMap<String, f64>,
     /// Data manifest entry → verified local path.
     pub data: &'a BTreeMap<String, PathBuf>,
     pub progress: &'a StageProgress,
@@ -643,6 +647,13 @@ impl<C: Sync> Dag<C> {
                     // vanished since its entry was checked (deleted during the run) fails this
                     // stage alone, naming the object, and the run goes on.
                     let mut upstream = BTreeMap::new();
+                    let upstream_elapsed_s: BTreeMap<String, f64> = upstream_hashes
+                        .keys()
+                        .filter_map(|d| match &results[d] {
+                            Ok(e) => Some((d.clone(), e.elapsed_s)),
+                            Err(_) => None,
+                        })
+                        .collect();
                     let mut lost = None;
                     'load: for (d, files) in &upstream_hashes {
                         if files.contains_key("<failed>") {
@@ -683,6 +694,7 @@ impl<C: Sync> Dag<C> {
                             profile,
                             params: &inputs.params,
                             upstream: &upstream,
+                            upstream_elapsed_s: &upstream_elapsed_s,
                             data: &data_paths,
                             progress: &progress,
                             scratch: &scratch,

@@ -178,5 +178,20 @@ fn stage_values_snapshots() {
             }
         }
         insta::assert_yaml_snapshot!("pond_runs", Value::Object(runs));
+        // What accuracy costs (issue 29): every run's errors against its axis's reference (the
+        // wall times live in timing.json and are not pinned). The Verlet skin decides only when
+        // the neighbour list is rebuilt, so it must change no bit of the physics.
+        let acc = read("accuracy", "values.json");
+        let skin: Vec<&Value> = acc["bridge"]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["axis"] == "skin_over_radius")
+            .collect();
+        assert!(skin.len() >= 2, "the quick profile varies the skin");
+        for r in skin {
+            assert_eq!(r["identical_to_profile_run"], json!(true), "{}", r["label"]);
+        }
+        insta::assert_yaml_snapshot!("accuracy", rounded(&acc));
     });
 }

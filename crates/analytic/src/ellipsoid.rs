@@ -13,6 +13,23 @@ use crate::G_SI;
 /// algorithm of Carlson (1995, Numer. Algorithms 10, 13–26) with its fifth-order series, relative
 /// error ~1e-16. Requires x, y >= 0 with x + y > 0, and z > 0.
 pub fn carlson_rd(x: f64, y: f64, z: f64) -> Result<f64> {
+    carlson_rd_with_tolerance(x, y, z, RD_TOLERANCE)
+}
+
+/// The stopping tolerance of [`carlson_rd`]: Carlson's relative-error bound r, ~1e-16 (machine ε).
+pub const RD_TOLERANCE: f64 = 1e-16;
+
+/// [`carlson_rd`] with Carlson's stopping tolerance r in (0, 0.5]: the duplication stops when
+/// 4^-m Q < |A_m| with Q = (r/4)^(-1/6) max|A_0 − x_i|, which bounds the relative error by about r
+/// (the accuracy study sets error against cost with it).
+pub fn carlson_rd_with_tolerance(x: f64, y: f64, z: f64, tolerance: f64) -> Result<f64> {
+    if !(tolerance > 0.0 && tolerance <= 0.5) {
+        return Err(AnalyticError::OutOfRange {
+            name: "tolerance",
+            value: tolerance,
+            allowed: "(0, 0.5]",
+        });
+    }
     non_negative("x", x)?;
     non_negative("y", y)?;
     positive("z", z)?;
@@ -23,10 +40,9 @@ pub fn carlson_rd(x: f64, y: f64, z: f64) -> Result<f64> {
             allowed: "x + y > 0 (at most one of x, y may be zero)",
         });
     }
-    const TOLERANCE: f64 = 1e-16;
     let a0 = (x + 3.0 * z + y) / 5.0;
     let q =
-        (TOLERANCE / 4.0).powf(-1.0 / 6.0) * (a0 - x).abs().max((a0 - y).abs()).max((a0 - z).abs());
+        (tolerance / 4.0).powf(-1.0 / 6.0) * (a0 - x).abs().max((a0 - y).abs()).max((a0 - z).abs());
     let (mut xm, mut ym, mut zm, mut am) = (x, y, z, a0);
     let mut pow4 = 1.0; // 4^{-m}
     let mut sum = 0.0;
@@ -101,12 +117,20 @@ impl Ellipsoid {
     /// Chandrasekhar's index symbols [A_α, A_β, A_γ] (dimensionless, Σ = 2), computed with axes
     /// scaled by α (R_D is homogeneous of degree −3/2) so any aspect ratio is safe.
     pub fn index_symbols(&self) -> [f64; 3] {
+        self.index_symbols_with_tolerance(RD_TOLERANCE)
+    }
+
+    /// [`Ellipsoid::index_symbols`] with R_D's stopping tolerance `tolerance` (see
+    /// [`carlson_rd_with_tolerance`]; an invalid tolerance gives NaN).
+    pub fn index_symbols_with_tolerance(&self, tolerance: f64) -> [f64; 3] {
         let b = self.beta_m / self.alpha_m;
         let c = self.gamma_m / self.alpha_m;
         let (a2, b2, c2) = (1.0, b * b, c * c);
         let pre = b * c * 2.0 / 3.0;
-        // Domains are valid by construction (all squares > 0), so unwrap cannot fail.
-        let rd = |x: f64, y: f64, z: f64| carlson_rd(x, y, z).expect("positive arguments");
+        // Domains are valid by construction (all squares > 0); only a bad tolerance fails.
+        let rd = |x: f64, y: f64, z: f64| {
+            carlson_rd_with_tolerance(x, y, z, tolerance).unwrap_or(f64::NAN)
+        };
         [
             pre * rd(b2, c2, a2),
             pre * rd(a2, c2, b2),
@@ -138,6 +162,21 @@ mod tests {
     use super::*;
     use crate::test_util::{rel, simpson};
     use std::f64::consts::PI;
+
+    #[test]
+    fn rd_tolerance_bounds_the_error_and_the_default_is_carlson_rd_bit_for_bit() {
+        for (x, y, z) in [(0.0, 2.0, 1.0), (1.0, 0.3, 0.05), (0.49, 1.0, 2.5)] {
+            let exact = carlson_rd(x, y, z).unwrap();
+            let same = carlson_rd_with_tolerance(x, y, z, RD_TOLERANCE).unwrap();
+            assert_eq!(exact.to_bits(), same.to_bits());
+            for tol in [1e-2, 1e-4, 1e-8, 1e-12] {
+                let v = carlson_rd_with_tolerance(x, y, z, tol).unwrap();
+                assert!(rel(v, exact) <= tol, "R_D({x},{y},{z}) at r = {tol}: {}", rel(v, exact));
+            }
+        }
+        assert!(carlson_rd_with_tolerance(1.0, 1.0, 1.0, 0.0).is_err());
+        assert!(carlson_rd_with_tolerance(1.0, 1.0, 1.0, 0.6).is_err());
+    }
 
     #[test]
     fn carlson_rd_reference_values() {

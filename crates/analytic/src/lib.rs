@@ -57,11 +57,12 @@ pub(crate) fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-#[cfg(test)]
-pub(crate) mod test_util {
-    /// Composite Simpson rule with `n` (even) intervals — an independent numerical check.
+/// Composite Simpson quadrature: the independent check of the closed forms (the tests) and the
+/// accuracy study's quadrature axis (error against interval count and time).
+pub mod quadrature {
+    /// Composite Simpson rule with `n` (even, ≥ 2) intervals.
     pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
-        assert!(n.is_multiple_of(2));
+        assert!(n >= 2 && n.is_multiple_of(2), "Simpson needs an even n ≥ 2, got {n}");
         let h = (b - a) / n as f64;
         let mut s = f(a) + f(b);
         for i in 1..n {
@@ -75,6 +76,11 @@ pub(crate) mod test_util {
     pub fn log_simpson(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
         simpson(|u| f(u.exp()) * u.exp(), lo.ln(), hi.ln(), n)
     }
+}
+
+#[cfg(test)]
+pub(crate) mod test_util {
+    pub use crate::quadrature::{log_simpson, simpson};
 
     /// Relative difference.
     pub fn rel(a: f64, b: f64) -> f64 {

@@ -47,6 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 mode,
                 refresh_every,
                 boulders_every_step,
+                no_grain_grain: false,
             };
             let t0 = Instant::now();
             let st = settle(&sys, &p, &so, &mut |_| {})?;

@@ -185,6 +185,7 @@ fn runs_are_identical_for_one_two_and_three_threads() {
         mode: rubble_dem::GravityMode::Direct,
         refresh_every: 200,
         boulders_every_step: true,
+        no_grain_grain: false,
     };
     let block = rubble_dem::neighbor::BODY_BLOCK;
     let run = |t: usize| {

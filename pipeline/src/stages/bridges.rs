@@ -178,7 +178,7 @@ pub fn runs(b: &BridgesConfig) -> Vec<Run> {
     out
 }
 
-fn system_for(b: &BridgesConfig, run: &Run) -> Result<BridgeSystem> {
+pub(super) fn system_for(b: &BridgesConfig, run: &Run) -> Result<BridgeSystem> {
     let (layers, d_min, d_max) = parse_system(&run.system)?;
     let mut s = BridgeSystem::paper(layers, d_min, d_max, run.cohesive, run.seed)?;
     s.cs_settle = if run.cohesive { run.cs } else { 0.0 };
@@ -211,6 +211,12 @@ fn gravity_for(
     })
 }
 
+/// v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
+pub(super) const SETTLE_VERSION: u32 = 2;
+/// v3: the settle time beside the pull's numbers (the gravity check compares it).
+/// v4: the narrowest cross-section is taken only between the boulders.
+pub(super) const PULL_VERSION: u32 = 4;
+
 /// The settle and pull stages of every run, plus the aggregate and figure stages.
 pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
     let b = &config.profile.bridges;
@@ -235,10 +241,9 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             })?;
             let sys = serde_json::to_value(&system)?;
             let sid = settled.id();
-            // v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
             stages.push(Stage::new(
                 settle_id.clone(),
-                2,
+                SETTLE_VERSION,
                 format!("§4.1: settle {sid} until E_r < threshold"),
                 move |c: &Config| json!({"system": sys, "contact": settled.contact(&c.profile.bridges), "settle": c.profile.bridges.settle}),
                 settle_stage,
@@ -254,9 +259,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         stages.push(
             Stage::new(
                 pull_id.clone(),
-                // v3: the settle time beside the pull's numbers (the gravity check compares it).
-                // v4: the narrowest cross-section is taken only between the boulders.
-                4,
+                PULL_VERSION,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
                 move |c: &Config| {
                     let mut p = json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis});
@@ -304,7 +307,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
     Ok(stages)
 }
 
-fn settle_stage(input: &StageInput) -> Result<Outputs> {
+pub(super) fn settle_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
         system: BridgeSystem,
@@ -346,7 +349,7 @@ fn settle_stage(input: &StageInput) -> Result<Outputs> {
 /// File name of a settle stage's checkpoint in its scratch folder.
 const SETTLE_CHECKPOINT: &str = "settle-checkpoint.json";
 
-fn pull_stage(input: &StageInput) -> Result<Outputs> {
+pub(super) fn pull_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
         cs: f64,

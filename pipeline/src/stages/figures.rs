@@ -9,7 +9,7 @@ use serde::Deserialize;
 use serde_json::Value;
 
 /// PNG and SVG of one figure, plus how many points fell outside the axes (reported, not hidden).
-fn emit(
+pub(super) fn emit(
     out: &mut Outputs,
     name: &str,
     fig: &Figure,

@@ -3,6 +3,7 @@
 //! config it reads (only what it reads: that projection is its cache key), its upstream stages and
 //! its data files. Bump its version when its semantics change.
 
+pub mod accuracy;
 pub mod analytic;
 pub mod bridges;
 mod checkpoint;
@@ -37,6 +38,8 @@ pub fn paper_dag(config: &Config) -> Result<Dag<Config>> {
     stages.extend(bridges::stages(config)?);
     stages.extend(rubble_pile::stages(config));
     stages.extend(pond::stages(config));
+    let study = accuracy::stages(config, &stages)?;
+    stages.extend(study);
     Dag::new(stages)
 }
 
@@ -51,6 +54,9 @@ fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
     }
     if config.profile.pond.enabled {
         report_optional.extend(["pond", "fig_pond"]);
+    }
+    if config.profile.accuracy.enabled {
+        report_optional.extend(["accuracy", "fig_accuracy"]);
     }
     vec![
         Stage::new(
@@ -115,7 +121,7 @@ fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            9, // v9: the scenes-and-terms table, the pond section; v8: the spin table's relaxation column
+            10, // v10: the accuracy section; v9: the scenes-and-terms table, the pond section
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,

@@ -617,6 +617,16 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     if let Some(r) = values("rubble_pile") {
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
+    if let (Some(v), Some(t)) = (
+        values("accuracy"),
+        input
+            .upstream
+            .get("accuracy")
+            .and_then(|o| o.get("timing.json"))
+            .and_then(|b| serde_json::from_slice::<Value>(b).ok()),
+    ) {
+        super::accuracy::report_section(&mut md, &v, &t, profile)?;
+    }
 
     writeln!(md, "\n## Figures\n")?;
     writeln!(md, "Fig. 2 overlays Apollo grain-size measurements (Mitchell et al. 1972) that are not available as data: only the ideal curves are drawn.\n")?;
@@ -692,6 +702,17 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         )?;
         writeln!(md, "![failure spins and Drucker–Prager limits](../fig_rubble_pile/fig11_dp.png) [SVG](../fig_rubble_pile/fig11_dp.svg)\n")?;
         writeln!(md, "Each aggregate's formed state is `../aggregate.s<seed>/aggregate.vtk`, and each spin-up's last state `../spinup.B<b>.s<seed>/final.vtk` (ParaView: Glyph filter, scale by `radius`).\n")?;
+    }
+    if input.upstream.contains_key("fig_accuracy") {
+        writeln!(md, "### What accuracy costs in time\n")?;
+        for (n, what) in [
+            ("accuracy_bridge", "error against wall time, bridge"),
+            ("accuracy_pile", "error against wall time, aggregate"),
+        ] {
+            if input.upstream["fig_accuracy"].contains_key(&format!("{n}.png")) {
+                writeln!(md, "![{what}](../fig_accuracy/{n}.png) [SVG](../fig_accuracy/{n}.svg)\n")?;
+            }
+        }
     }
     let mut out = Outputs::new();
     out.insert("REPORT.md".into(), md.into_bytes());

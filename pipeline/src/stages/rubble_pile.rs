@@ -26,6 +26,10 @@ pub fn spinup_id(bond_number: f64, seed: u64) -> String {
     format!("spinup.B{bond_number}.s{seed}")
 }
 
+pub(super) const AGGREGATE_VERSION: u32 = 1;
+/// v2: relaxation judged against the rotation's kinetic energy.
+pub(super) const SPINUP_VERSION: u32 = 2;
+
 /// The stages of the profile's `[rubble_pile]` (none when it is disabled).
 pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     let rp = &config.profile.rubble_pile;
@@ -38,7 +42,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
         let aid = aggregate_id(seed);
         stages.push(Stage::new(
             aid.clone(),
-            1,
+            AGGREGATE_VERSION,
             format!("§4.4.2: form aggregate {seed} (collapse, settle to E_r)"),
             move |c: &Config| {
                 let r = &c.profile.rubble_pile;
@@ -53,7 +57,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
             stages.push(
                 Stage::new(
                     sid.clone(),
-                    2, // v2: relaxation judged against the rotation's kinetic energy
+                    SPINUP_VERSION,
                     format!("§4.4.2: spin aggregate {seed} up to failure at B = {b}"),
                     move |c: &Config| json!({"bond_number": b, "spin": c.profile.rubble_pile.spin}),
                     spin_stage,
@@ -125,7 +129,7 @@ fn vtk(pos: &[DVec3], radius: &[f64], mass: &[f64]) -> Vec<u8> {
 const FORM_CHECKPOINT: &str = "form-checkpoint.json";
 const SPIN_CHECKPOINT: &str = "spin-checkpoint.json";
 
-fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
+pub(super) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
         seed: u64,
@@ -189,7 +193,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-fn spin_stage(input: &StageInput) -> Result<Outputs> {
+pub(super) fn spin_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
         bond_number: f64,

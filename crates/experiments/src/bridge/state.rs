@@ -187,6 +187,10 @@ pub(crate) fn build_sim<C: CohesionModel>(
     if system.gravity.boulders_every_step {
         gravity.exact_groups = vec![BOULDER_GROUP];
     }
+    if system.gravity.no_grain_grain {
+        // Grains are group 0 (`bodies_from_arrays`).
+        gravity.interactions.retain(|&pair| pair != (0, 0));
+    }
     gravity.validate()?;
     let terms = BodyTerms {
         gravity: Some(gravity),
@@ -250,4 +254,35 @@ pub(crate) fn sim_from_state<C: CohesionModel>(
     // Recompute the initial forces with the restored histories.
     sim.refresh();
     Ok(sim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bridge::{ContactParams, Fidelity};
+
+    /// The accuracy study's "grain–grain gravity off": grains still feel the boulders and the
+    /// boulders the grains and each other; only the (grain, grain) interaction is gone.
+    #[test]
+    fn no_grain_grain_removes_only_the_grains_pull_on_one_another() {
+        let mut system = BridgeSystem::paper(1, 0.05, 0.05, true, 1)
+            .unwrap()
+            .with_fidelity(Fidelity::Quick { grains_per_layer: 20 })
+            .unwrap();
+        let p = ContactParams::paper_default();
+        let interactions = |system: &BridgeSystem| {
+            let bodies = system.build_bodies().unwrap();
+            let law = p.law(1.0);
+            let sim = build_sim(bodies, system, &p, law, None).unwrap();
+            sim.terms.gravity.unwrap().interactions
+        };
+        let all = interactions(&system);
+        assert!(all.contains(&(0, 0)));
+        system.gravity.no_grain_grain = true;
+        let some = interactions(&system);
+        let mut expected = all.clone();
+        expected.retain(|&g| g != (0, 0));
+        assert_eq!(some, expected);
+        assert!(some.contains(&(0, BOULDER_GROUP)) && some.contains(&(BOULDER_GROUP, 0)));
+    }
 }

@@ -52,6 +52,11 @@ pub struct GravitySettings {
     /// directly at every step; `mode` and `refresh_every` then apply to grain–grain only.
     #[serde(default)]
     pub boulders_every_step: bool,
+    /// Leave out the grains' pull on one another (grains still feel the boulders and the
+    /// boulders the grains): the accuracy study's "grain–grain gravity off" point. Not serialised
+    /// when false, so the settings of every other run keep their bytes (and cache keys).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub no_grain_grain: bool,
 }
 
 impl Default for GravitySettings {
@@ -60,6 +65,7 @@ impl Default for GravitySettings {
             mode: GravityMode::Direct,
             refresh_every: 1,
             boulders_every_step: false,
+            no_grain_grain: false,
         }
     }
 }

@@ -1,0 +1,1118 @@
+//! What accuracy costs in time (issue 29): stage `accuracy` and figure `fig_accuracy`.
+//!
+//! One knob at a time, on one cheap bridge (`[bridges.gravity_check].system`, seed
+//! `[accuracy.bridge].seed`) and on one small aggregate spun up at one Bond number, each run
+//! compared with the *finest value of its own axis* (more steps per contact, exact gravity, the
+//! stiffest k_n, the most grains, the lowest E_r; for the Verlet skin, which must change no bit,
+//! the profile's own value). The profile's base run is a point on every axis. A finest run of every
+//! knob at once would cost the product of the axes' extra costs (at paper fidelity ~4× steps × exact
+//! gravity ≈ 30× a base run), so each axis has its own reference; the report says so.
+//!
+//! Each run is an ordinary settle + pull (bridge) or aggregate + spin-up (pile) stage, cached and
+//! resumable like any other; a run whose parameters equal an existing stage's (the base seed, the
+//! gravity check's `.gref` and `.glarge`, the sensitivity's `.kn`, the paper aggregate) *is* that
+//! stage. The errors are deterministic and go to `values.json` (snapshot-pinned); the wall times
+//! come from the cache entries (`StageInput::upstream_elapsed_s`) and go only to `timing.json`.
+
+use super::bridges::{self, Run};
+use super::figures::emit;
+use super::rubble_pile;
+use crate::config::{BridgeKnobs, Config, FiguresConfig};
+use crate::dag::{Outputs, Stage, StageInput};
+use anyhow::{Context, Result};
+use rubble_analytic::ellipsoid::{Ellipsoid, RD_TOLERANCE};
+use rubble_figures::{palette, Axis, Figure, Layer};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// The bridge's headline numbers: (name, where in the pull's `values.json`).
+const BRIDGE_QUANTITIES: [(&str, &str); 7] = [
+    ("yield_stress_pa", "/summary/yield_stress_pa"),
+    ("onset_delta_f_n", "/summary/onset/delta_f_n"),
+    ("linear_slope_n_per_m", "/summary/linear/fit/slope"),
+    ("tension_fraction_at_yield", "/summary/factors/tension_fraction"),
+    ("bridge_radius_m", "/summary/profile/radius_m"),
+    ("max_tension_n", "/summary/max_tension_n"),
+    ("settle_time_s", "/settle_time_s"),
+];
+
+/// The aggregate's headline numbers: (name, which output, where in it).
+const PILE_QUANTITIES: [(&str, Prep, &str); 4] = [
+    (
+        "failure_omega_over_omega_sph",
+        Prep::Run,
+        "/failure/omega_over_omega_sph",
+    ),
+    ("bulk_radius_m", Prep::Prep, "/shape/bulk_radius_m"),
+    ("packing_fraction", Prep::Prep, "/shape/packing_fraction"),
+    ("form_time_s", Prep::Prep, "/time_s"),
+];
+
+#[derive(Clone, Copy)]
+enum Prep {
+    /// The preparation stage (settle, aggregate).
+    Prep,
+    /// The measuring stage (pull, spin-up).
+    Run,
+}
+
+/// One run of the study: its place on an axis and its two stages.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AccRun {
+    /// `base`, a knob name, `combined` or `seed` (the spread runs).
+    pub axis: String,
+    pub label: String,
+    /// The knob's value on this axis (JSON of the config value).
+    pub value: Value,
+    /// Larger is finer; the axis reference is its finest run.
+    pub fineness: f64,
+    /// The preparation stage (settle or aggregate) and the measuring one (pull or spin-up).
+    pub prep: String,
+    pub run: String,
+}
+
+/// A gravity setting in a few characters, for labels and stage ids.
+fn gravity_label(g: &rubble_experiments::bridge::GravitySettings) -> String {
+    let mode = match g.mode {
+        rubble_dem::GravityMode::Direct => "direct".to_string(),
+        rubble_dem::GravityMode::Tree { theta, .. } => format!("tree{theta}"),
+    };
+    let mut s = format!("{mode}.r{}", g.refresh_every);
+    if g.boulders_every_step {
+        s.push_str(".b1");
+    }
+    if g.no_grain_grain {
+        s.push_str(".nogg");
+    }
+    s
+}
+
+fn exact_gravity(g: &rubble_experiments::bridge::GravitySettings) -> bool {
+    g.mode == rubble_dem::GravityMode::Direct && g.refresh_every == 1 && !g.no_grain_grain
+}
+
+/// The id part of a knob set (fixed order, so equal knobs give equal ids).
+fn bridge_label(k: &BridgeKnobs) -> String {
+    let mut parts = vec![];
+    if !k.label.is_empty() {
+        parts.push(k.label.clone());
+    }
+    if let Some(v) = k.steps_per_contact {
+        parts.push(format!("spc{v}"));
+    }
+    if let Some(g) = &k.gravity {
+        parts.push(format!("g.{}", gravity_label(g)));
+    }
+    if let Some(v) = k.skin_over_radius {
+        parts.push(format!("skin{v}"));
+    }
+    if let Some(v) = k.kn_factor {
+        parts.push(format!("kn{v}"));
+    }
+    if let Some(v) = k.grains_per_layer {
+        parts.push(format!("grains{v}"));
+    }
+    if let Some(v) = k.energy_ratio {
+        parts.push(format!("er{v:e}"));
+    }
+    if parts.is_empty() {
+        "base".into()
+    } else {
+        parts.join(".")
+    }
+}
+
+/// The settle and pull parameters of the bridge run with `knobs` (the same JSON the bridge
+/// stages hash, so a run equal to an existing stage finds it).
+fn bridge_params(c: &Config, knobs: &BridgeKnobs, seed: u64) -> Result<(Value, Value)> {
+    let b = &c.profile.bridges;
+    let run = Run::new(&b.gravity_check.system, 1.0, true, seed);
+    let mut system = bridges::system_for(b, &run)?;
+    let mut contact = run.contact(b);
+    let mut settle = b.settle.clone();
+    if let Some(n) = knobs.grains_per_layer {
+        system.grains_per_layer = n;
+        system.validate()?;
+    }
+    if let Some(g) = knobs.gravity {
+        system.gravity = g;
+    }
+    if let Some(v) = knobs.steps_per_contact {
+        contact.steps_per_contact = v;
+    }
+    if let Some(v) = knobs.skin_over_radius {
+        contact.skin_over_radius = v;
+    }
+    if let Some(f) = knobs.kn_factor {
+        contact.kn_n_m *= f;
+        contact.kt_n_m *= f;
+    }
+    if let Some(e) = knobs.energy_ratio {
+        settle.energy_ratio_threshold = e;
+    }
+    let settle_p = json!({"system": system, "contact": contact, "settle": settle});
+    let pull_p = json!({"cs": 1.0, "pull": b.pull, "analysis": b.analysis});
+    Ok((settle_p, pull_p))
+}
+
+/// What one accuracy run of the pile changes (unset: `[rubble_pile]`'s value).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct PileKnobs {
+    steps_per_contact: Option<f64>,
+    gravity: Option<rubble_experiments::rubble_pile::PileGravity>,
+    kn_factor: Option<f64>,
+    energy_ratio: Option<f64>,
+    n_boulders: Option<usize>,
+    seed: Option<u64>,
+}
+
+fn pile_label(k: &PileKnobs) -> String {
+    let mut parts = vec![];
+    if let Some(n) = k.n_boulders {
+        parts.push(format!("n{n}"));
+    }
+    if let Some(v) = k.steps_per_contact {
+        parts.push(format!("spc{v}"));
+    }
+    if let Some(g) = &k.gravity {
+        let mode = match g.mode {
+            rubble_dem::GravityMode::Direct => "direct".to_string(),
+            rubble_dem::GravityMode::Tree { theta, .. } => format!("tree{theta}"),
+        };
+        parts.push(format!("g.{mode}.r{}", g.refresh_every));
+    }
+    if let Some(v) = k.kn_factor {
+        parts.push(format!("kn{v}"));
+    }
+    if let Some(v) = k.energy_ratio {
+        parts.push(format!("er{v:e}"));
+    }
+    if let Some(s) = k.seed {
+        parts.push(format!("s{s}"));
+    }
+    if parts.is_empty() {
+        "base".into()
+    } else {
+        parts.join(".")
+    }
+}
+
+/// Aggregate and spin-up parameters of the pile run with `knobs` (the rubble-pile stages' JSON).
+fn pile_params(c: &Config, k: &PileKnobs) -> (Value, Value) {
+    let rp = &c.profile.rubble_pile;
+    let a = &c.profile.accuracy.pile;
+    let mut aggregate = rp.aggregate.clone();
+    aggregate.n_boulders = k.n_boulders.unwrap_or(a.n_boulders);
+    let mut contact = rp.contact.clone();
+    if let Some(v) = k.steps_per_contact {
+        contact.steps_per_contact = v;
+    }
+    if let Some(f) = k.kn_factor {
+        contact.kn_n_m *= f;
+        contact.kt_n_m *= f;
+    }
+    let gravity = k.gravity.unwrap_or(rp.gravity);
+    let mut form = rp.form.clone();
+    if let Some(e) = k.energy_ratio {
+        form.energy_ratio_threshold = e;
+    }
+    let seed = k.seed.unwrap_or(a.seed);
+    (
+        json!({"seed": seed, "aggregate": aggregate, "contact": contact, "gravity": gravity, "form": form}),
+        json!({"bond_number": a.bond_number, "spin": rp.spin}),
+    )
+}
+
+/// The existing stages by (version, params) so that an accuracy run equal to one reuses it.
+struct Existing {
+    prep: BTreeMap<(String, u32, String), String>,
+    run: BTreeMap<(String, u32, String, String), String>,
+}
+
+impl Existing {
+    fn new(config: &Config, stages: &[Stage<Config>]) -> Self {
+        let mut prep = BTreeMap::new();
+        let mut run = BTreeMap::new();
+        for s in stages {
+            let kind = s.id.split('.').next().unwrap_or("").to_string();
+            let p = crate::cache::canonical_json(&(s.params)(config));
+            match kind.as_str() {
+                "settle" | "aggregate" => {
+                    prep.insert((kind, s.version, p), s.id.clone());
+                }
+                "pull" | "spinup" if s.deps.len() == 1 => {
+                    run.insert((kind, s.version, s.deps[0].clone(), p), s.id.clone());
+                }
+                _ => {}
+            }
+        }
+        Existing { prep, run }
+    }
+}
+
+type RunFn = fn(&StageInput) -> Result<Outputs>;
+
+/// The two stages of one run: the existing ones where their parameters match, else new ones.
+#[allow(clippy::too_many_arguments)]
+fn add_run(
+    existing: &Existing,
+    config: &Config,
+    new: &mut Vec<Stage<Config>>,
+    (prep_kind, prep_version, prep_fn): (&str, u32, RunFn),
+    (run_kind, run_version, run_fn): (&str, u32, RunFn),
+    label: &str,
+    (prep_p, run_p): (Value, Value),
+) -> (String, String) {
+    let pkey = (
+        prep_kind.to_string(),
+        prep_version,
+        crate::cache::canonical_json(&prep_p),
+    );
+    let prep_id = match existing.prep.get(&pkey) {
+        Some(id) => id.clone(),
+        None => {
+            let id = format!("acc_{prep_kind}.{label}");
+            if !new.iter().any(|s| s.id == id) {
+                new.push(Stage::new(
+                    id.clone(),
+                    prep_version,
+                    format!("accuracy study: {prep_kind} of run `{label}`"),
+                    move |_: &Config| prep_p.clone(),
+                    prep_fn,
+                ));
+            }
+            id
+        }
+    };
+    let rkey = (
+        run_kind.to_string(),
+        run_version,
+        prep_id.clone(),
+        crate::cache::canonical_json(&run_p),
+    );
+    let run_id = match existing.run.get(&rkey) {
+        Some(id) => id.clone(),
+        None => {
+            let id = format!("acc_{run_kind}.{label}");
+            if !new.iter().any(|s| s.id == id) {
+                new.push(
+                    Stage::new(
+                        id.clone(),
+                        run_version,
+                        format!("accuracy study: {run_kind} of run `{label}`"),
+                        move |_: &Config| run_p.clone(),
+                        run_fn,
+                    )
+                    .deps(&[prep_id.clone()]),
+                );
+            }
+            id
+        }
+    };
+    let _ = config;
+    (prep_id, run_id)
+}
+
+/// The study's runs and stages: `(bridge runs, bridge spread runs, pile runs, pile spread runs,
+/// new stages)`.
+type Plan = (Vec<AccRun>, Vec<AccRun>, Vec<AccRun>, Vec<AccRun>, Vec<Stage<Config>>);
+
+fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
+    let acc = &config.profile.accuracy;
+    let existing = Existing::new(config, stages);
+    let mut new = vec![];
+    let (mut bruns, mut bspread, mut pruns, mut pspread) = (vec![], vec![], vec![], vec![]);
+    let ctx = |what: &str| format!("{}: [accuracy.{what}]", config.profile_path.display());
+    if config.profile.bridges.enabled {
+        let b = &config.profile.bridges;
+        let a = &acc.bridge;
+        let settle = ("settle", bridges::SETTLE_VERSION, bridges::settle_stage as RunFn);
+        let pull = ("pull", bridges::PULL_VERSION, bridges::pull_stage as RunFn);
+        let mut push = |axis: &str, value: Value, fineness: f64, knobs: BridgeKnobs, seed: u64, out: &mut Vec<AccRun>| -> Result<()> {
+            let mut label = bridge_label(&knobs);
+            if seed != a.seed {
+                label = format!("{label}.s{seed}");
+            }
+            let params = bridge_params(config, &knobs, seed).with_context(|| ctx("bridge"))?;
+            let (prep, run) = add_run(&existing, config, &mut new, settle, pull, &label, params);
+            out.push(AccRun { axis: axis.into(), label, value, fineness, prep, run });
+            Ok(())
+        };
+        let base = BridgeKnobs::default();
+        let c = &b.contact;
+        // The base on every axis, with its fineness there.
+        let axes: Vec<(&str, Value, f64)> = vec![
+            ("steps_per_contact", json!(c.steps_per_contact), c.steps_per_contact),
+            ("gravity", json!(gravity_label(&b.gravity)), if exact_gravity(&b.gravity) { 1.0 } else { 0.0 }),
+            ("skin_over_radius", json!(c.skin_over_radius), 1.0),
+            ("kn_factor", json!(1.0), 1.0),
+            ("grains_per_layer", json!(bridges::system_for(b, &Run::new(&b.gravity_check.system, 1.0, true, a.seed))?.grains_per_layer), 0.0),
+            ("energy_ratio", json!(b.settle.energy_ratio_threshold), -b.settle.energy_ratio_threshold.log10() ),
+        ];
+        let base_grains = axes[4].1.as_u64().unwrap_or(0) as f64;
+        for (axis, v, f) in axes {
+            let f = if axis == "grains_per_layer" { base_grains } else { f };
+            push(axis, v, f, base.clone(), a.seed, &mut bruns)?;
+        }
+        for &v in &a.steps_per_contact {
+            push("steps_per_contact", json!(v), v, BridgeKnobs { steps_per_contact: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        for g in &a.gravity {
+            push("gravity", json!(gravity_label(g)), if exact_gravity(g) { 1.0 } else { 0.0 }, BridgeKnobs { gravity: Some(*g), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        for &v in &a.skin_over_radius {
+            push("skin_over_radius", json!(v), 0.0, BridgeKnobs { skin_over_radius: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        for &v in &a.kn_factors {
+            push("kn_factor", json!(v), v, BridgeKnobs { kn_factor: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        for &n in &a.grains_per_layer {
+            push("grains_per_layer", json!(n), n as f64, BridgeKnobs { grains_per_layer: Some(n), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        for &e in &a.energy_ratio {
+            push("energy_ratio", json!(e), -e.log10(), BridgeKnobs { energy_ratio: Some(e), ..base.clone() }, a.seed, &mut bruns)?;
+        }
+        push("combined", json!("profile"), 1.0, base.clone(), a.seed, &mut bruns)?;
+        for k in &a.combined {
+            push("combined", json!(k.label), 0.0, k.clone(), a.seed, &mut bruns)?;
+        }
+        for &s in &b.gravity_check.seeds {
+            push("seed", json!(s), 0.0, base.clone(), s, &mut bspread)?;
+        }
+    }
+    if config.profile.rubble_pile.enabled {
+        let rp = &config.profile.rubble_pile;
+        let a = &acc.pile;
+        let agg = ("aggregate", rubble_pile::AGGREGATE_VERSION, rubble_pile::aggregate_stage as RunFn);
+        let spin = ("spinup", rubble_pile::SPINUP_VERSION, rubble_pile::spin_stage as RunFn);
+        let mut push = |axis: &str, value: Value, fineness: f64, knobs: PileKnobs, out: &mut Vec<AccRun>| {
+            let label = pile_label(&knobs);
+            let params = pile_params(config, &knobs);
+            let (prep, run) = add_run(&existing, config, &mut new, agg, spin, &label, params);
+            out.push(AccRun { axis: axis.into(), label, value, fineness, prep, run });
+        };
+        let base = PileKnobs::default();
+        let c = &rp.contact;
+        let exact = rp.gravity.mode == rubble_dem::GravityMode::Direct && rp.gravity.refresh_every == 1;
+        let gl = |g: &rubble_experiments::rubble_pile::PileGravity| match g.mode {
+            rubble_dem::GravityMode::Direct => format!("direct/{}", g.refresh_every),
+            rubble_dem::GravityMode::Tree { theta, .. } => format!("tree θ{theta}/{}", g.refresh_every),
+        };
+        for (axis, v, f) in [
+            ("steps_per_contact", json!(c.steps_per_contact), c.steps_per_contact),
+            ("gravity", json!(gl(&rp.gravity)), if exact { 1.0 } else { 0.0 }),
+            ("kn_factor", json!(1.0), 1.0),
+            ("energy_ratio", json!(rp.form.energy_ratio_threshold), -rp.form.energy_ratio_threshold.log10()),
+            ("n_boulders", json!(a.n_boulders), a.n_boulders as f64),
+            ("combined", json!("profile"), 1.0),
+        ] {
+            push(axis, v, f, base.clone(), &mut pruns);
+        }
+        for &v in &a.steps_per_contact {
+            push("steps_per_contact", json!(v), v, PileKnobs { steps_per_contact: Some(v), ..base.clone() }, &mut pruns);
+        }
+        for g in &a.gravity {
+            let e = g.mode == rubble_dem::GravityMode::Direct && g.refresh_every == 1;
+            push("gravity", json!(gl(g)), if e { 1.0 } else { 0.0 }, PileKnobs { gravity: Some(*g), ..base.clone() }, &mut pruns);
+        }
+        for &v in &a.kn_factors {
+            push("kn_factor", json!(v), v, PileKnobs { kn_factor: Some(v), ..base.clone() }, &mut pruns);
+        }
+        for &e in &a.energy_ratio {
+            push("energy_ratio", json!(e), -e.log10(), PileKnobs { energy_ratio: Some(e), ..base.clone() }, &mut pruns);
+        }
+        for &n in &a.n_boulders_axis {
+            push("n_boulders", json!(n), n as f64, PileKnobs { n_boulders: Some(n), ..base.clone() }, &mut pruns);
+        }
+        push("seed", json!(a.seed), 0.0, base.clone(), &mut pspread);
+        for &s in &a.spread_seeds {
+            push("seed", json!(s), 0.0, PileKnobs { seed: Some(s), ..base.clone() }, &mut pspread);
+        }
+    }
+    Ok((bruns, bspread, pruns, pspread, new))
+}
+
+/// The accuracy study's stages: the runs the profile's stages do not already hold, `accuracy`
+/// and `fig_accuracy` (none when `[accuracy].enabled` is false).
+pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<Config>>> {
+    let acc = &config.profile.accuracy;
+    if !acc.enabled {
+        return Ok(vec![]);
+    }
+    let (bruns, bspread, pruns, pspread, mut stages) = plan(config, existing)?;
+    let mut deps: Vec<String> = vec![];
+    for r in bruns.iter().chain(&bspread).chain(&pruns).chain(&pspread) {
+        for id in [&r.prep, &r.run] {
+            if !deps.contains(id) {
+                deps.push(id.clone());
+            }
+        }
+    }
+    let params = json!({
+        "bridge_system": config.profile.bridges.gravity_check.system,
+        "bridge_runs": bruns, "bridge_spread": bspread,
+        "pile_runs": pruns, "pile_spread": pspread,
+        "pile_bond_number": acc.pile.bond_number,
+        "pile_kick_over_omega_sph": config.profile.rubble_pile.spin.step_over_omega_sph,
+        "analytic": acc.analytic,
+        "size_distribution": {"largest_radius_m": config.paper.size_distribution.largest_radius_m,
+                              "smallest_radii_m": config.paper.size_distribution.smallest_radii_m},
+    });
+    stages.push(
+        Stage::new(
+            "accuracy",
+            1,
+            "issue 29: error of every headline number against wall time, one knob at a time",
+            move |_: &Config| params.clone(),
+            accuracy_stage,
+        )
+        .deps(&deps),
+    );
+    stages.push(
+        Stage::new(
+            "fig_accuracy",
+            1,
+            "error against wall time (log–log) per knob, with the Pareto front",
+            |c: &Config| json!({"figures": c.paper.figures}),
+            fig_accuracy,
+        )
+        .deps(&["accuracy"]),
+    );
+    Ok(stages)
+}
+
+#[derive(Deserialize)]
+struct StudyParams {
+    bridge_system: String,
+    bridge_runs: Vec<AccRun>,
+    bridge_spread: Vec<AccRun>,
+    pile_runs: Vec<AccRun>,
+    pile_spread: Vec<AccRun>,
+    pile_bond_number: f64,
+    pile_kick_over_omega_sph: f64,
+    analytic: crate::config::AccuracyAnalytic,
+    size_distribution: SizeParams,
+}
+
+#[derive(Deserialize)]
+struct SizeParams {
+    largest_radius_m: f64,
+    smallest_radii_m: Vec<f64>,
+}
+
+/// A run's headline numbers (null where it could not measure one).
+fn quantities(input: &StageInput, r: &AccRun, bridge: bool) -> Result<BTreeMap<String, Option<f64>>> {
+    let prep: Value = input.upstream_json(&r.prep, "values.json")?;
+    let run: Value = input.upstream_json(&r.run, "values.json")?;
+    let mut q = BTreeMap::new();
+    if bridge {
+        for (name, ptr) in BRIDGE_QUANTITIES {
+            q.insert(name.to_string(), run.pointer(ptr).and_then(Value::as_f64));
+        }
+    } else {
+        for (name, which, ptr) in PILE_QUANTITIES {
+            let v = match which {
+                Prep::Prep => &prep,
+                Prep::Run => &run,
+            };
+            q.insert(name.to_string(), v.pointer(ptr).and_then(Value::as_f64));
+        }
+    }
+    Ok(q)
+}
+
+/// Steps the preparation took (deterministic: the cost in work, whatever the machine).
+fn prep_steps(input: &StageInput, r: &AccRun) -> Option<u64> {
+    input
+        .upstream_json::<Value>(&r.prep, "values.json")
+        .ok()?
+        .get("steps")?
+        .as_u64()
+}
+
+/// Whether two runs computed the same physics bit for bit: the same preparation report and end
+/// state (its `params`, which name the knob, left out) and the same measuring outputs.
+fn same_physics(input: &StageInput, a: &AccRun, b: &AccRun) -> bool {
+    let file = |id: &str, f: &str| input.upstream_file(id, f).ok();
+    let state = |id: &str| -> Option<Value> {
+        let mut v: Value = serde_json::from_slice(file(id, "state.json")?).ok()?;
+        v.as_object_mut()?.remove("params");
+        Some(v)
+    };
+    let (sa, sb) = (state(&a.prep), state(&b.prep));
+    sa.is_some()
+        && sa == sb
+        && ["values.json", "record.json"]
+            .iter()
+            .all(|f| file(&a.run, f).is_some() && file(&a.run, f) == file(&b.run, f))
+        && file(&a.prep, "values.json") == file(&b.prep, "values.json")
+}
+
+/// Relative spread of each quantity over the spread runs: sd / |mean|.
+fn spread(rows: &[BTreeMap<String, Option<f64>>]) -> BTreeMap<String, Value> {
+    let mut out = BTreeMap::new();
+    let Some(first) = rows.first() else {
+        return out;
+    };
+    for name in first.keys() {
+        let xs: Vec<f64> = rows.iter().filter_map(|r| r[name]).collect();
+        let s = super::bridges::mean_sd(&xs);
+        let rel = match (s["mean"].as_f64(), s["sd"].as_f64()) {
+            (Some(m), Some(sd)) if m != 0.0 => Some(sd / m.abs()),
+            _ => None,
+        };
+        out.insert(name.clone(), json!({"n": xs.len(), "mean": s["mean"], "sd": s["sd"], "relative_sd": rel}));
+    }
+    out
+}
+
+/// The rows of one study: per run its numbers, and per axis its errors against the axis's finest.
+fn study(input: &StageInput, runs: &[AccRun], spread_runs: &[AccRun], bridge: bool) -> Result<(Value, Value)> {
+    let mut q = vec![];
+    for r in runs {
+        q.push(quantities(input, r, bridge)?);
+    }
+    let sq: Vec<_> = spread_runs.iter().map(|r| quantities(input, r, bridge)).collect::<Result<_>>()?;
+    let spread = spread(&sq);
+    let base = runs.iter().position(|r| r.axis != "seed").context("no base run")?;
+    let mut rows = vec![];
+    let mut timing = vec![];
+    let wall = |r: &AccRun| -> Option<f64> {
+        Some(input.upstream_elapsed_s.get(&r.prep)? + input.upstream_elapsed_s.get(&r.run)?)
+    };
+    let base_wall = wall(&runs[base]);
+    let base_steps = prep_steps(input, &runs[base]);
+    let mut axes: Vec<&str> = vec![];
+    for r in runs {
+        if !axes.contains(&r.axis.as_str()) {
+            axes.push(&r.axis);
+        }
+    }
+    for axis in axes {
+        let idx: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].axis == axis).collect();
+        // The finest; ties go to the earlier (the base comes first on every axis).
+        let reference = idx
+            .iter()
+            .copied()
+            .fold(idx[0], |best, i| if runs[i].fineness > runs[best].fineness { i } else { best });
+        for &i in &idx {
+            let r = &runs[i];
+            let mut err = BTreeMap::new();
+            let mut over = vec![];
+            for (name, v) in &q[i] {
+                let e = match (v, q[reference][name]) {
+                    (Some(x), Some(rf)) if rf != 0.0 => Some((x - rf).abs() / rf.abs()),
+                    (Some(x), Some(rf)) if rf == 0.0 && *x == 0.0 => Some(0.0),
+                    _ => None,
+                };
+                let rel_sd = spread.get(name).and_then(|s| s["relative_sd"].as_f64());
+                let o = match (e, rel_sd) {
+                    (Some(e), Some(s)) if s > 0.0 => Some(e / s),
+                    _ => None,
+                };
+                if let Some(o) = o {
+                    over.push(o);
+                }
+                err.insert(name.clone(), json!({"relative_error": e, "over_spread": o}));
+            }
+            let rms = if over.is_empty() {
+                None
+            } else {
+                Some((over.iter().map(|o| o * o).sum::<f64>() / over.len() as f64).sqrt())
+            };
+            let identical = r.prep == runs[base].prep && r.run == runs[base].run
+                || same_physics(input, r, &runs[base]);
+            let steps = prep_steps(input, r);
+            let settled = input
+                .upstream_json::<Value>(&r.prep, "values.json")
+                .ok()
+                .and_then(|v| v["settled"].as_bool());
+            rows.push(json!({
+                "axis": axis, "label": r.label, "value": r.value, "settled": settled,
+                "is_reference": i == reference, "is_profile": r.label == runs[base].label,
+                "stages": [r.prep, r.run],
+                "values": q[i], "errors": err,
+                "rms_error_over_spread": rms,
+                "identical_to_profile_run": identical,
+                "prep_steps": steps,
+                "steps_over_profile": match (steps, base_steps) {
+                    (Some(s), Some(b)) if b > 0 => Some(s as f64 / b as f64),
+                    _ => None,
+                },
+            }));
+            let w = wall(r);
+            timing.push(json!({
+                "axis": axis, "label": r.label,
+                "wall_s": w,
+                "wall_over_profile": match (w, base_wall) { (Some(w), Some(b)) if b > 0.0 => Some(w / b), _ => None },
+            }));
+        }
+    }
+    let spread_rows: Vec<Value> = spread_runs
+        .iter()
+        .zip(&sq)
+        .map(|(r, v)| json!({"label": r.label, "stages": [r.prep, r.run], "values": v}))
+        .collect();
+    Ok((
+        json!({"rows": rows, "spread": spread, "spread_runs": spread_rows}),
+        Value::Array(timing),
+    ))
+}
+
+/// Median wall time of `calls` evaluations of `f`, over 5 repeats \[s per call\].
+fn time_per_call(calls: usize, mut f: impl FnMut() -> f64) -> f64 {
+    let mut t = vec![];
+    let mut sink = 0.0;
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        for _ in 0..calls {
+            sink += f();
+        }
+        t.push(t0.elapsed().as_secs_f64() / calls as f64);
+    }
+    std::hint::black_box(sink);
+    t.sort_by(f64::total_cmp);
+    t[2]
+}
+
+/// The analytic side: errors (deterministic) and times per call (measured here, in one process).
+fn analytic(p: &crate::config::AccuracyAnalytic, sd: &SizeParams) -> Result<(Value, Value)> {
+    let [a, b, c] = p.ellipsoid_axes_m;
+    let e = Ellipsoid::new(a, b, c)?;
+    let exact = e.index_symbols_with_tolerance(RD_TOLERANCE);
+    let mut rd_rows = vec![];
+    let mut rd_time = vec![];
+    let mut tols = p.rd_tolerances.clone();
+    if !tols.contains(&RD_TOLERANCE) {
+        tols.push(RD_TOLERANCE);
+    }
+    tols.sort_by(|x, y| y.total_cmp(x));
+    let t_ref = time_per_call(p.timing_calls, || e.index_symbols_with_tolerance(RD_TOLERANCE)[0]);
+    for &tol in &tols {
+        let v = e.index_symbols_with_tolerance(tol);
+        let err = (0..3).map(|i| ((v[i] - exact[i]) / exact[i]).abs()).fold(0.0, f64::max);
+        let sum_err = ((v[0] + v[1] + v[2]) - 2.0).abs() / 2.0;
+        rd_rows.push(json!({"tolerance": tol, "index_symbols": v, "max_relative_error": err,
+                            "sum_minus_two_over_two": sum_err, "is_reference": tol == RD_TOLERANCE}));
+        let t = time_per_call(p.timing_calls, || e.index_symbols_with_tolerance(tol)[0]);
+        rd_time.push(json!({"tolerance": tol, "s_per_call": t, "time_over_reference": t / t_ref}));
+    }
+    // The Appendix's mean radius by log-Simpson quadrature against its closed form.
+    let mut q_rows = vec![];
+    let mut q_time = vec![];
+    for &r0 in &sd.smallest_radii_m {
+        let d = rubble_analytic::size_distribution::CubicDistribution::new(r0, sd.largest_radius_m, 1.0)?;
+        let closed = d.mean_radius_m();
+        // log-Simpson's exp(ln r) can land a rounding outside [r0, r1]: clamp it back in.
+        let n_of = |r: f64| {
+            d.number_density(r.clamp(d.min_radius_m, d.max_radius_m))
+                .unwrap_or(f64::NAN)
+        };
+        let mean = |n: usize| {
+            let lo = d.min_radius_m;
+            let hi = d.max_radius_m;
+            rubble_analytic::quadrature::log_simpson(|r| r * n_of(r), lo, hi, n)
+                / rubble_analytic::quadrature::log_simpson(n_of, lo, hi, n)
+        };
+        for &n in &p.simpson_intervals {
+            let v = mean(n);
+            q_rows.push(json!({"smallest_radius_m": r0, "intervals": n, "mean_radius_m": v,
+                               "closed_form_m": closed, "relative_error": ((v - closed) / closed).abs()}));
+            let calls = (p.timing_calls / n.max(1)).max(1);
+            q_time.push(json!({"smallest_radius_m": r0, "intervals": n,
+                               "s_per_evaluation": time_per_call(calls, || mean(n))}));
+        }
+    }
+    Ok((
+        json!({"rd": {"ellipsoid_axes_m": p.ellipsoid_axes_m, "rows": rd_rows},
+               "quadrature": {"rows": q_rows}}),
+        json!({"rd": rd_time, "quadrature": q_time}),
+    ))
+}
+
+fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
+    let p: StudyParams = input.params()?;
+    let mut values = json!({"bridge_system": p.bridge_system,
+                            "pile_bond_number": p.pile_bond_number,
+                            "pile_failure_spin_resolution_over_omega_sph": p.pile_kick_over_omega_sph});
+    let mut timing = json!({});
+    if !p.bridge_runs.is_empty() {
+        let (v, t) = study(input, &p.bridge_runs, &p.bridge_spread, true)?;
+        values["bridge"] = v;
+        timing["bridge"] = t;
+    }
+    if !p.pile_runs.is_empty() {
+        let (v, t) = study(input, &p.pile_runs, &p.pile_spread, false)?;
+        values["pile"] = v;
+        timing["pile"] = t;
+    }
+    let (v, t) = analytic(&p.analytic, &p.size_distribution)?;
+    values["analytic"] = v;
+    timing["analytic"] = t;
+    let mut out = super::json_output(values);
+    let mut t = serde_json::to_vec_pretty(&timing)?;
+    t.push(b'\n');
+    out.insert("timing.json".into(), t);
+    Ok(out)
+}
+
+/// Points not dominated in (wall time, error): sorted by wall time, each with less error than
+/// every faster one.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut front: Vec<(f64, f64)> = vec![];
+    for q in p {
+        if front.last().is_none_or(|l| q.1 < l.1) {
+            front.push(q);
+        }
+    }
+    front
+}
+
+/// One point of the figure.
+struct Point {
+    axis: String,
+    label: String,
+    is_profile: bool,
+    is_reference: bool,
+    wall_s: f64,
+    error: f64,
+}
+
+/// Per study, every run that has both a wall time and an error.
+fn points(values: &Value, timing: &Value, study: &str) -> Vec<Point> {
+    let rows = values[study]["rows"].as_array().cloned().unwrap_or_default();
+    let times = timing[study].as_array().cloned().unwrap_or_default();
+    rows.iter()
+        .zip(&times)
+        .filter_map(|(r, t)| {
+            Some(Point {
+                axis: r["axis"].as_str()?.to_string(),
+                label: r["label"].as_str()?.to_string(),
+                is_profile: r["is_profile"].as_bool().unwrap_or(false),
+                is_reference: r["is_reference"].as_bool().unwrap_or(false),
+                wall_s: t["wall_s"].as_f64()?,
+                error: r["rms_error_over_spread"].as_f64()?,
+            })
+        })
+        .collect()
+}
+
+/// The RMS error / spread at which a run is indistinguishable from another seed: settling is
+/// chaotic, so a run that differs from its reference by any bit is another draw, and the
+/// difference of two independent draws has √2 × the seeds' sd.
+const NOISE: f64 = std::f64::consts::SQRT_2;
+
+/// The floor of the error axis: a reference run (error 0 by definition) is drawn on it.
+const ERROR_FLOOR: f64 = 1e-3;
+
+fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
+    #[derive(Deserialize)]
+    struct P {
+        figures: FiguresConfig,
+    }
+    let style: P = input.params()?;
+    let values: Value = input.upstream_json("accuracy", "values.json")?;
+    let timing: Value = input.upstream_json("accuracy", "timing.json")?;
+    let mut out = Outputs::new();
+    let mut dropped = serde_json::Map::new();
+    for (study, title) in [
+        ("bridge", "Bridge: error against wall time per knob (lines: Pareto fronts)"),
+        ("pile", "Aggregate: error against wall time per knob (lines: Pareto fronts)"),
+    ] {
+        let pts = points(&values, &timing, study);
+        if pts.is_empty() {
+            continue;
+        }
+        let mut axes: Vec<String> = vec![];
+        for p in &pts {
+            if !axes.contains(&p.axis) {
+                axes.push(p.axis.clone());
+            }
+        }
+        let (mut x_lo, mut x_hi, mut y_hi) = (f64::INFINITY, 0.0f64, 1.0f64);
+        for p in &pts {
+            x_lo = x_lo.min(p.wall_s);
+            x_hi = x_hi.max(p.wall_s);
+            y_hi = y_hi.max(p.error);
+        }
+        let clamp = |y: f64| y.max(ERROR_FLOOR);
+        let mut layers = vec![Layer::Line {
+            label: "two independent seeds differ by this (√2 × spread)".into(),
+            points: vec![(x_lo / 2.0, NOISE), (x_hi * 2.0, NOISE)],
+            color: palette::GUIDE,
+            dashed: true,
+        }];
+        // A reference's error is 0 by definition (against itself): drawn grey on the floor, and
+        // left out of the front, which is over measured errors only.
+        layers.push(Layer::Scatter {
+            label: "axis references (error 0 by definition)".into(),
+            points: pts.iter().filter(|p| p.is_reference).map(|p| (p.wall_s, ERROR_FLOOR)).collect(),
+            color: palette::GUIDE,
+            marker_px: 3,
+        });
+        for (k, axis) in axes.iter().enumerate() {
+            if axis == "combined" {
+                continue;
+            }
+            let color = palette::SERIES[k % palette::SERIES.len()];
+            let on_axis: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| &p.axis == axis)
+                .map(|p| (p.wall_s, if p.is_reference { ERROR_FLOOR } else { clamp(p.error) }))
+                .collect();
+            layers.push(Layer::Scatter {
+                label: axis.replace('_', " "),
+                points: pts.iter().filter(|p| &p.axis == axis && !p.is_reference).map(|p| (p.wall_s, clamp(p.error))).collect(),
+                color,
+                marker_px: 5,
+            });
+            // The axis's Pareto front: its errors share one reference, so they compare.
+            layers.push(Layer::Line {
+                label: String::new(),
+                points: pareto_front(&on_axis),
+                color,
+                dashed: false,
+            });
+        }
+        // The profile's run sits on every axis with that axis's error; mark its worst.
+        if let Some(p) = pts.iter().filter(|p| p.is_profile && !p.is_reference).max_by(|a, b| a.error.total_cmp(&b.error)) {
+            layers.push(Layer::Marker {
+                label: format!("this profile ({})", input.profile),
+                point: (p.wall_s, clamp(p.error)),
+                color: palette::HIGHLIGHT,
+            });
+        }
+        for p in pts.iter().filter(|p| p.axis == "combined" && !p.is_profile) {
+            layers.push(Layer::Marker {
+                label: format!("combined: {}", p.label),
+                point: (p.wall_s, clamp(p.error)),
+                color: palette::TUMBLERS,
+            });
+        }
+        let decade = |v: f64, up: bool| if up { 10f64.powf(v.log10().ceil()) } else { 10f64.powf(v.log10().floor()) };
+        let fig = Figure {
+            title: title.into(),
+            x: Axis::log("Wall time of the run [s]", decade(x_lo / 1.5, false), decade(x_hi * 1.5, true)),
+            y: Axis::log("RMS error / seed spread (reference runs on the floor)", ERROR_FLOOR / 1.5, decade(y_hi * 1.5, true)),
+            layers,
+            legend: true,
+            size_px: (style.figures.width_px, style.figures.height_px),
+        };
+        emit(&mut out, &format!("accuracy_{study}"), &fig, &mut dropped)?;
+    }
+    let mut d = serde_json::to_vec_pretty(&Value::Object(dropped))?;
+    d.push(b'\n');
+    out.insert("dropped_points.json".into(), d);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pareto_front_keeps_only_undominated_points() {
+        let pts = [(1.0, 5.0), (2.0, 1.0), (3.0, 2.0), (0.5, 9.0), (4.0, 0.5), (2.0, 3.0)];
+        assert_eq!(pareto_front(&pts), vec![(0.5, 9.0), (1.0, 5.0), (2.0, 1.0), (4.0, 0.5)]);
+        assert!(pareto_front(&[(f64::NAN, 1.0)]).is_empty());
+    }
+
+    fn config(profile: &str) -> Config {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+        Config::load(&root, profile).unwrap()
+    }
+
+    #[test]
+    fn runs_equal_to_existing_stages_are_those_stages() {
+        for profile in ["quick", "paper"] {
+            let c = config(profile);
+            let dag = super::super::paper_dag(&c).unwrap();
+            let (bruns, bspread, pruns, _, _) = {
+                let mut st = bridges::stages(&c).unwrap();
+                st.extend(rubble_pile::stages(&c));
+                plan(&c, &st).unwrap()
+            };
+            let sys = &c.profile.bridges.gravity_check.system;
+            let s = c.profile.accuracy.bridge.seed;
+            let base = bruns.iter().find(|r| r.label == "base").unwrap();
+            assert_eq!(base.prep, format!("settle.{sys}.cs1.s{s}"), "{profile}");
+            assert_eq!(base.run, format!("pull.{sys}.cs1.s{s}"), "{profile}");
+            // The exact-gravity point is the gravity check's reference run.
+            let exact = bruns.iter().find(|r| r.axis == "gravity" && r.fineness == 1.0).unwrap();
+            assert_eq!(exact.prep, format!("settle.{sys}.cs1.s{s}.gref"), "{profile}");
+            assert_eq!(bspread.len(), c.profile.bridges.gravity_check.seeds.len());
+            // Every run's stages are in the DAG.
+            for r in bruns.iter().chain(&pruns) {
+                assert!(dag.stage(&r.prep).is_ok() && dag.stage(&r.run).is_ok(), "{}", r.label);
+            }
+        }
+        // The quick aggregate is the quick profile's own seed-1 spin-up at the study's B.
+        let c = config("quick");
+        let mut st = bridges::stages(&c).unwrap();
+        st.extend(rubble_pile::stages(&c));
+        let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
+        let base = pruns.iter().find(|r| r.label == "base").unwrap();
+        assert_eq!(base.prep, "aggregate.s1");
+    }
+
+    #[test]
+    fn a_knob_changes_exactly_its_parameter() {
+        let c = config("paper");
+        let (s0, p0) = bridge_params(&c, &BridgeKnobs::default(), 1).unwrap();
+        let k = BridgeKnobs { steps_per_contact: Some(100.0), ..Default::default() };
+        let (s1, p1) = bridge_params(&c, &k, 1).unwrap();
+        assert_eq!(p0, p1);
+        let mut s = s0.clone();
+        s["contact"]["steps_per_contact"] = json!(100.0);
+        assert_eq!(s, s1);
+        let k = BridgeKnobs { kn_factor: Some(2.0), ..Default::default() };
+        let (s2, _) = bridge_params(&c, &k, 1).unwrap();
+        assert_eq!(s2["contact"]["kn_n_m"], json!(s0["contact"]["kn_n_m"].as_f64().unwrap() * 2.0));
+        assert_eq!(s2["contact"]["kt_n_m"], json!(s0["contact"]["kt_n_m"].as_f64().unwrap() * 2.0));
+    }
+}
+
+fn pct(v: &Value) -> String {
+    match v.as_f64() {
+        Some(x) if x == 0.0 => "0".into(),
+        Some(x) if x < 1e-3 => format!("{:.1e} %", 100.0 * x),
+        Some(x) => format!("{:.2} %", 100.0 * x),
+        None => "—".into(),
+    }
+}
+
+fn num(v: &Value, digits: usize) -> String {
+    v.as_f64().map_or("—".into(), |x| format!("{x:.digits$}"))
+}
+
+/// The report's section: per study a table of every run (its cost from `timing.json`, its
+/// errors from `values.json`), the spread, whether the profile is on the Pareto front, and the
+/// analytic tolerances.
+pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> Result<()> {
+    use std::fmt::Write;
+    writeln!(md, "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n")?;
+    writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is each run's wall time (its two stages, as the cache recorded them, one thread each) over the profile run's; the step ratio (deterministic, from the preparation's step count) says how much of it is work. Wall times come from the runs that made the cache entries: in one `make paper` they share a machine and its load, entries imported from another machine do not.\n")?;
+    for (study, what, system) in [
+        ("bridge", "Bridge", v["bridge_system"].as_str().unwrap_or("?").to_string()),
+        ("pile", "Aggregate", format!("B = {}", v["pile_bond_number"])),
+    ] {
+        let Some(rows) = v[study]["rows"].as_array() else {
+            continue;
+        };
+        let times = t[study].as_array().cloned().unwrap_or_default();
+        let names: Vec<String> = v[study]["spread"]
+            .as_object()
+            .map(|o| o.keys().cloned().collect())
+            .unwrap_or_default();
+        writeln!(md, "### {what} ({system}, profile `{profile}`)\n")?;
+        let mut head = "| axis | run | settled | wall [s] | × profile | steps × profile |".to_string();
+        let mut rule = "|---|---|---|---|---|---|".to_string();
+        for n in &names {
+            head.push_str(&format!(" {n} |"));
+            rule.push_str("---|");
+        }
+        head.push_str(" RMS error / spread | same bits as profile |");
+        rule.push_str("---|---|");
+        writeln!(md, "{head}\n{rule}")?;
+        for (r, tm) in rows.iter().zip(&times) {
+            let mut line = format!(
+                "| {} | `{}`{}{} | {} | {} | {} | {} |",
+                r["axis"].as_str().unwrap_or("?"),
+                r["label"].as_str().unwrap_or("?"),
+                if r["is_reference"] == true { " (reference)" } else { "" },
+                if r["is_profile"] == true { " (profile)" } else { "" },
+                match r["settled"].as_bool() { Some(true) => "yes", Some(false) => "**no**", None => "—" },
+                num(&tm["wall_s"], 1),
+                num(&tm["wall_over_profile"], 2),
+                num(&r["steps_over_profile"], 2),
+            );
+            for n in &names {
+                let e = &r["errors"][n];
+                if r["is_reference"] == true {
+                    line.push_str(" ref |");
+                } else {
+                    line.push_str(&format!(" {} ({}) |", pct(&e["relative_error"]), num(&e["over_spread"], 2)));
+                }
+            }
+            line.push_str(&format!(
+                " {} | {} |",
+                if r["is_reference"] == true { "ref".into() } else { num(&r["rms_error_over_spread"], 2) },
+                if r["identical_to_profile_run"] == true { "yes" } else { "no" }
+            ));
+            writeln!(md, "{line}")?;
+        }
+        let mut line = "| seed spread | relative sd over the seeds | | | | |".to_string();
+        for n in &names {
+            let s = &v[study]["spread"][n];
+            line.push_str(&format!(" {} (n = {}) |", pct(&s["relative_sd"]), s["n"]));
+        }
+        line.push_str(" 1 | |");
+        writeln!(md, "{line}\n")?;
+        writeln!(md, "Each cell: relative error (error / spread). `ref`: the axis's reference.\n")?;
+        // The profile's place on each axis's front (errors on one axis share a reference).
+        let pts = points(v, t, study);
+        let mut verdicts = vec![];
+        for p in pts.iter().filter(|p| p.is_profile && !p.is_reference) {
+            let axis: Vec<&Point> = pts.iter().filter(|q| q.axis == p.axis).collect();
+            let err = |q: &Point| if q.is_reference { 0.0 } else { q.error };
+            let dominated_by: Vec<&str> = axis
+                .iter()
+                .filter(|q| q.wall_s < p.wall_s && err(q) < p.error)
+                .map(|q| q.label.as_str())
+                .collect();
+            let place = if dominated_by.is_empty() {
+                "on its front".to_string()
+            } else {
+                format!("dominated by `{}`", dominated_by.join("`, `"))
+            };
+            let noise = if p.error < NOISE {
+                ", below √2 (two seeds differ by as much: the knob's effect is not resolved)"
+            } else {
+                ", above √2 (beyond what another seed gives)"
+            };
+            verdicts.push(format!(
+                "{}: RMS error / spread {:.2}, {place}{noise}",
+                p.axis.replace('_', " "),
+                p.error
+            ));
+        }
+        if !verdicts.is_empty() {
+            writeln!(md, "The profile's run on each axis: {}.\n", verdicts.join("; "))?;
+        }
+        if study == "pile" {
+            writeln!(md, "The failure spin is resolved to one kick ({} ω_sph): an error of one kick is the smallest it can show.\n", v["pile_failure_spin_resolution_over_omega_sph"])?;
+        }
+    }
+    let a = &v["analytic"];
+    if let Some(rows) = a["rd"]["rows"].as_array() {
+        writeln!(md, "### Analytic: Carlson's R_D tolerance (ellipsoid {:?} m, index symbols A_i)\n", a["rd"]["ellipsoid_axes_m"].as_array().map(|x| x.iter().filter_map(Value::as_f64).collect::<Vec<_>>()).unwrap_or_default())?;
+        writeln!(md, "| tolerance r | max relative error of A_i | |ΣA_i − 2| / 2 | time per call [s] | × reference |\n|---|---|---|---|---|")?;
+        let times = t["analytic"]["rd"].as_array().cloned().unwrap_or_default();
+        for (r, tm) in rows.iter().zip(&times) {
+            writeln!(md, "| {:e}{} | {:.2e} | {:.2e} | {:.3e} | {} |",
+                r["tolerance"].as_f64().unwrap_or(f64::NAN),
+                if r["is_reference"] == true { " (the engine's)" } else { "" },
+                r["max_relative_error"].as_f64().unwrap_or(f64::NAN),
+                r["sum_minus_two_over_two"].as_f64().unwrap_or(f64::NAN),
+                tm["s_per_call"].as_f64().unwrap_or(f64::NAN),
+                num(&tm["time_over_reference"], 2))?;
+        }
+    }
+    if let Some(rows) = a["quadrature"]["rows"].as_array() {
+        writeln!(md, "\n### Analytic: log-Simpson quadrature of the Appendix's mean radius against its closed form\n")?;
+        writeln!(md, "| r0 [m] | intervals | relative error | time per evaluation [s] |\n|---|---|---|---|")?;
+        let times = t["analytic"]["quadrature"].as_array().cloned().unwrap_or_default();
+        for (r, tm) in rows.iter().zip(&times) {
+            writeln!(md, "| {:e} | {} | {:.2e} | {:.3e} |",
+                r["smallest_radius_m"].as_f64().unwrap_or(f64::NAN), r["intervals"],
+                r["relative_error"].as_f64().unwrap_or(f64::NAN),
+                tm["s_per_evaluation"].as_f64().unwrap_or(f64::NAN))?;
+        }
+        writeln!(md, "\nThe analytic stages use the closed forms (the quadrature is their tests' independent check) and R_D at r = 1e-16; the tables show what a looser tolerance or a coarser quadrature would save and lose. Times are medians of 5 repeats measured in the `accuracy` stage's own process.\n")?;
+    }
+    Ok(())
+}
