@@ -55,6 +55,7 @@ fn main() {
                 radius_m: 0.5,
             },
             cohesive: false,
+            material: None,
         },
         Wall {
             shape: WallShape::SphereOutside {
@@ -62,6 +63,7 @@ fn main() {
                 radius_m: 0.5,
             },
             cohesive: false,
+            material: None,
         },
     ];
     let terms = BodyTerms {

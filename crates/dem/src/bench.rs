@@ -81,6 +81,7 @@ pub fn bridge_walls(centres: &[DVec3], radius_m: f64) -> Vec<Wall> {
         .map(|&centre| Wall {
             shape: WallShape::SphereOutside { centre, radius_m },
             cohesive: false,
+            material: None,
         })
         .collect()
 }

@@ -71,6 +71,11 @@ pub trait TangentialModel: Copy + Send + Sync + std::fmt::Debug {
     fn stiffness(&self) -> f64;
     /// Elastic energy stored in the shear spring.
     fn energy(&self, shear: DVec3) -> f64;
+    /// The same model with other coefficients (a wall's own, [`crate::walls::WallMaterial`]);
+    /// a model without them ignores them.
+    fn with_coefficients(&self, kt_n_m: f64, gamma_t_per_s: f64, mu: f64) -> Self;
+    /// Whether the model has friction at all (a wall's μ needs one that does).
+    fn has_friction(&self) -> bool;
 }
 
 /// Frictionless contacts.
@@ -87,6 +92,12 @@ impl TangentialModel for NoTangential {
     }
     fn energy(&self, _: DVec3) -> f64 {
         0.0
+    }
+    fn with_coefficients(&self, _: f64, _: f64, _: f64) -> Self {
+        NoTangential
+    }
+    fn has_friction(&self) -> bool {
+        false
     }
 }
 
@@ -143,6 +154,16 @@ impl TangentialModel for LinearHistory {
     }
     fn energy(&self, shear: DVec3) -> f64 {
         0.5 * self.kt_n_m * shear.length_squared()
+    }
+    fn with_coefficients(&self, kt_n_m: f64, gamma_t_per_s: f64, mu: f64) -> Self {
+        LinearHistory {
+            kt_n_m,
+            gamma_t_per_s,
+            mu,
+        }
+    }
+    fn has_friction(&self) -> bool {
+        true
     }
 }
 

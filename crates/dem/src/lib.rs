@@ -35,11 +35,11 @@ pub use gravity::{GravityMode, GravityTerm};
 pub use neighbor::{NeighborList, PeriodicBox};
 pub use pool::on_pool_worker;
 pub use sim::{
-    spin_kick, step, time_step_info, BodyTerms, ContactCounts, Kernels, OverlapPolicy, SimState,
+    spin_kick, step, time_step_info, time_step_info_with_walls, BodyTerms, ContactCounts, Kernels, OverlapPolicy, SimState,
     Simulation, TimeStepInfo, Workspace, World,
 };
 pub use terms::{CentralHarmonic, ExternalLoad, LocalDamping, Schedule, SpinUp, ViscousDamping};
-pub use walls::{Wall, WallShape};
+pub use walls::{Wall, WallMaterial, WallShape};
 pub mod io;
 pub mod scene;
 pub use scene::{run_scene, Progress, RunSummary, Scene};

@@ -12,9 +12,9 @@ use crate::gravity::{GravityMode, GravityTerm};
 use crate::io;
 use crate::neighbor::{NeighborList, PeriodicBox};
 use crate::rng::SplitMix64;
-use crate::sim::{time_step_info, BodyTerms, Simulation};
+use crate::sim::{time_step_info_with_walls, BodyTerms, Simulation};
 use crate::terms::{CentralHarmonic, ExternalLoad, Schedule, SpinUp};
-use crate::walls::{Wall, WallShape};
+use crate::walls::{Wall, WallMaterial, WallShape};
 use glam::DVec3;
 use serde::Deserialize;
 use std::io::Write as _;
@@ -399,6 +399,9 @@ pub enum WallSpec {
         /// Cohesive with particles.
         #[serde(default)]
         cohesive: bool,
+        /// The wall's own contact coefficients (LAMMPS `fix wall/gran`); absent: the pair law's.
+        #[serde(default)]
+        contact: Option<WallMaterial>,
     },
     /// Spherical container.
     SphereInside {
@@ -409,6 +412,9 @@ pub enum WallSpec {
         /// Cohesive with particles.
         #[serde(default)]
         cohesive: bool,
+        /// The wall's own contact coefficients (LAMMPS `fix wall/gran`); absent: the pair law's.
+        #[serde(default)]
+        contact: Option<WallMaterial>,
     },
     /// Fixed spherical obstacle.
     SphereOutside {
@@ -419,6 +425,9 @@ pub enum WallSpec {
         /// Cohesive with particles.
         #[serde(default)]
         cohesive: bool,
+        /// The wall's own contact coefficients (LAMMPS `fix wall/gran`); absent: the pair law's.
+        #[serde(default)]
+        contact: Option<WallMaterial>,
     },
     /// Hemispherical bowl.
     Hemisphere {
@@ -431,6 +440,9 @@ pub enum WallSpec {
         /// Cohesive with particles.
         #[serde(default)]
         cohesive: bool,
+        /// The wall's own contact coefficients (LAMMPS `fix wall/gran`); absent: the pair law's.
+        #[serde(default)]
+        contact: Option<WallMaterial>,
     },
     /// Infinite cylindrical container.
     CylinderInside {
@@ -443,6 +455,9 @@ pub enum WallSpec {
         /// Cohesive with particles.
         #[serde(default)]
         cohesive: bool,
+        /// The wall's own contact coefficients (LAMMPS `fix wall/gran`); absent: the pair law's.
+        #[serde(default)]
+        contact: Option<WallMaterial>,
     },
 }
 
@@ -1235,66 +1250,83 @@ impl Scene {
     fn walls(&self) -> Vec<Wall> {
         self.walls
             .iter()
-            .map(|w| match *w {
-                WallSpec::Plane {
-                    point_m,
-                    normal,
-                    cohesive,
-                } => Wall {
-                    shape: WallShape::Plane {
-                        point: v3(point_m),
-                        normal: v3(normal).normalize(),
-                    },
-                    cohesive,
-                },
-                WallSpec::SphereInside {
-                    centre_m,
-                    radius_m,
-                    cohesive,
-                } => Wall {
-                    shape: WallShape::SphereInside {
-                        centre: v3(centre_m),
+            .map(|w| {
+                let (shape, cohesive, material) = match *w {
+                    WallSpec::Plane {
+                        point_m,
+                        normal,
+                        cohesive,
+                        contact,
+                    } => (
+                        WallShape::Plane {
+                            point: v3(point_m),
+                            normal: v3(normal).normalize(),
+                        },
+                        cohesive,
+                        contact,
+                    ),
+                    WallSpec::SphereInside {
+                        centre_m,
                         radius_m,
-                    },
-                    cohesive,
-                },
-                WallSpec::SphereOutside {
-                    centre_m,
-                    radius_m,
-                    cohesive,
-                } => Wall {
-                    shape: WallShape::SphereOutside {
-                        centre: v3(centre_m),
+                        cohesive,
+                        contact,
+                    } => (
+                        WallShape::SphereInside {
+                            centre: v3(centre_m),
+                            radius_m,
+                        },
+                        cohesive,
+                        contact,
+                    ),
+                    WallSpec::SphereOutside {
+                        centre_m,
                         radius_m,
-                    },
-                    cohesive,
-                },
-                WallSpec::Hemisphere {
-                    centre_m,
-                    radius_m,
-                    axis,
-                    cohesive,
-                } => Wall {
-                    shape: WallShape::Hemisphere {
-                        centre: v3(centre_m),
+                        cohesive,
+                        contact,
+                    } => (
+                        WallShape::SphereOutside {
+                            centre: v3(centre_m),
+                            radius_m,
+                        },
+                        cohesive,
+                        contact,
+                    ),
+                    WallSpec::Hemisphere {
+                        centre_m,
                         radius_m,
-                        axis: v3(axis).normalize(),
-                    },
-                    cohesive,
-                },
-                WallSpec::CylinderInside {
-                    centre_m,
-                    axis,
-                    radius_m,
-                    cohesive,
-                } => Wall {
-                    shape: WallShape::CylinderInside {
-                        centre: v3(centre_m),
-                        axis: v3(axis).normalize(),
+                        axis,
+                        cohesive,
+                        contact,
+                    } => (
+                        WallShape::Hemisphere {
+                            centre: v3(centre_m),
+                            radius_m,
+                            axis: v3(axis).normalize(),
+                        },
+                        cohesive,
+                        contact,
+                    ),
+                    WallSpec::CylinderInside {
+                        centre_m,
+                        axis,
                         radius_m,
-                    },
+                        cohesive,
+                        contact,
+                    } => (
+                        WallShape::CylinderInside {
+                            centre: v3(centre_m),
+                            axis: v3(axis).normalize(),
+                            radius_m,
+                        },
+                        cohesive,
+                        contact,
+                    ),
+                };
+                Wall {
+                    shape,
                     cohesive,
-                },
+                    material,
+                }
             })
             .collect()
     }
@@ -1417,7 +1449,7 @@ fn run_generic<T: TangentialModel, C: CohesionModel>(
         hi: v3(p.hi_m),
         periodic: p.axes,
     });
-    let info = time_step_info(&bodies, &law, scene.time.steps_per_contact);
+    let info = time_step_info_with_walls(&bodies, &law, &scene.walls(), scene.time.steps_per_contact);
     let dt = scene.time.dt_s.unwrap_or(info.dt_recommended_s);
     let skin = scene.time.skin_m.unwrap_or_else(|| {
         let mut r = bodies.radius.clone();

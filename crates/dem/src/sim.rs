@@ -132,6 +132,34 @@ pub fn time_step_info<T: TangentialModel, C: CohesionModel>(
     }
 }
 
+/// [`time_step_info`] over the pair law and every wall with coefficients of its own (a body
+/// against a wall has m_eff = m: the lightest movable body's). With no such wall it is
+/// [`time_step_info`] bit for bit.
+pub fn time_step_info_with_walls<T: TangentialModel, C: CohesionModel>(
+    bodies: &Bodies,
+    law: &ContactLaw<T, C>,
+    walls: &[Wall],
+    steps_per_contact: f64,
+) -> TimeStepInfo {
+    let mut info = time_step_info(bodies, law, steps_per_contact);
+    let m_min = (0..bodies.len())
+        .filter(|&i| bodies.inv_mass[i] > 0.0)
+        .map(|i| bodies.mass[i])
+        .fold(f64::INFINITY, f64::min);
+    for w in walls.iter().filter(|w| w.material.is_some()) {
+        let wl = w.law(law);
+        let period = wl.time_step_period_s(m_min);
+        if period / steps_per_contact < info.dt_recommended_s {
+            info = TimeStepInfo {
+                t_c_s: wl.collision_time_s(m_min),
+                dt_recommended_s: period / steps_per_contact,
+                dt_limit_s: period / MIN_STEPS_PER_CONTACT,
+            };
+        }
+    }
+    info
+}
+
 /// Borrowed view of everything a step needs besides the bodies.
 #[derive(Debug, Clone, Copy)]
 pub struct World<'a, T: TangentialModel, C: CohesionModel> {
@@ -587,7 +615,7 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                     let out = match wall.shape.contact(xb.x, rb, extra) {
                         Some(g) => {
                             if wall.cohesive {
-                                law.evaluate(
+                                wall.law(law).evaluate(
                                     g.del,
                                     rb,
                                     vb.v,
@@ -598,7 +626,7 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                                     dt,
                                 )
                             } else {
-                                law_nc.evaluate(
+                                wall.law(&law_nc).evaluate(
                                     g.del,
                                     rb,
                                     vb.v,
@@ -1173,7 +1201,33 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
         if !(skin_m >= 0.0) {
             return Err(invalid("skin_m", skin_m, "must be >= 0"));
         }
-        let info = time_step_info(&bodies, &law, DEFAULT_STEPS_PER_CONTACT);
+        for (k, w) in walls.iter().enumerate() {
+            if let Some(m) = &w.material {
+                for (name, v, ok) in [
+                    ("kn_n_m", m.kn_n_m, m.kn_n_m > 0.0),
+                    ("gamma_n_per_s", m.gamma_n_per_s, m.gamma_n_per_s >= 0.0),
+                    ("kt_n_m", m.kt_n_m, m.kt_n_m >= 0.0),
+                    ("gamma_t_per_s", m.gamma_t_per_s, m.gamma_t_per_s >= 0.0),
+                    ("mu", m.mu, m.mu >= 0.0),
+                ] {
+                    if !(ok && v.is_finite()) {
+                        return Err(invalid(
+                            "wall material",
+                            v,
+                            &format!("walls[{k}].{name} must be finite and {}", if name == "kn_n_m" { "> 0" } else { ">= 0" }),
+                        ));
+                    }
+                }
+                if !law.tangential.has_friction() && (m.kt_n_m > 0.0 || m.mu > 0.0) {
+                    return Err(invalid(
+                        "wall material",
+                        m.mu,
+                        &format!("walls[{k}] sets friction (k_t, μ) but the pair law has no tangential model to carry it"),
+                    ));
+                }
+            }
+        }
+        let info = time_step_info_with_walls(&bodies, &law, &walls, DEFAULT_STEPS_PER_CONTACT);
         let dt = dt_s.unwrap_or(info.dt_recommended_s);
         if !(dt > 0.0) || !dt.is_finite() {
             return Err(invalid("dt_s", dt, "must be finite and > 0"));

@@ -1,6 +1,8 @@
-//! Static walls as contact partners of infinite mass, evaluated with the same contact law as
-//! pairs (LAMMPS `fix wall/gran/region` hooke/history: m_eff = m_i, wall velocity 0).
+//! Static walls as contact partners of infinite mass, evaluated with the pair contact law or
+//! with coefficients of their own (LAMMPS `fix wall/gran/region` hooke/history: its own k_n, k_t,
+//! γ_n, γ_t, μ; m_eff = m_i, wall velocity 0).
 
+use crate::contact::{CohesionModel, ContactLaw, NormalSpringDashpot, TangentialModel};
 use glam::DVec3;
 
 /// Wall geometry.
@@ -57,6 +59,54 @@ pub struct Wall {
     pub shape: WallShape,
     /// Whether the cohesion slot acts between particles and this wall (LAMMPS bench: false).
     pub cohesive: bool,
+    /// The wall's own spring–dashpot and friction coefficients (LAMMPS `fix wall/gran`); None:
+    /// the pair law's. The tangential model stays the pair law's kind (a frictionless law gives
+    /// frictionless walls; the scene refuses a wall friction it could not apply).
+    pub material: Option<WallMaterial>,
+}
+
+/// A wall's contact coefficients, in the pair law's units and meaning.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallMaterial {
+    /// Normal stiffness k_n \[N/m\].
+    pub kn_n_m: f64,
+    /// Normal damping γ_n \[1/s\] (force m γ_n v_n).
+    pub gamma_n_per_s: f64,
+    /// Tangential stiffness k_t \[N/m\].
+    pub kt_n_m: f64,
+    /// Tangential damping γ_t \[1/s\].
+    pub gamma_t_per_s: f64,
+    /// Coulomb friction coefficient μ.
+    pub mu: f64,
+}
+
+impl Wall {
+    /// A wall with the pair law's coefficients.
+    pub fn new(shape: WallShape, cohesive: bool) -> Self {
+        Wall {
+            shape,
+            cohesive,
+            material: None,
+        }
+    }
+
+    /// The law this wall's contacts use: `law` itself, or `law` with the wall's coefficients
+    /// (its cohesion slot unchanged). A copy of a few numbers: cheap enough per body and step.
+    #[inline(always)]
+    pub fn law<T: TangentialModel, C: CohesionModel>(&self, law: &ContactLaw<T, C>) -> ContactLaw<T, C> {
+        match self.material {
+            None => *law,
+            Some(m) => ContactLaw {
+                normal: NormalSpringDashpot {
+                    kn_n_m: m.kn_n_m,
+                    gamma_n_per_s: m.gamma_n_per_s,
+                },
+                tangential: law.tangential.with_coefficients(m.kt_n_m, m.gamma_t_per_s, m.mu),
+                cohesion: law.cohesion,
+            },
+        }
+    }
 }
 
 /// Geometry of a sphere–wall interaction.

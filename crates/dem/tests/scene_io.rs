@@ -421,3 +421,55 @@ fn bodies_take_an_initial_angular_velocity() {
         "an axis-constrained boulder does not rotate"
     );
 }
+
+/// `[[walls]] contact = { … }` gives a wall its own coefficients (LAMMPS `fix wall/gran`): the
+/// automatic step follows the stiffer wall, a wall without it keeps the pair law's step, and a
+/// misspelt coefficient is refused by name.
+#[test]
+fn a_scene_wall_can_carry_its_own_contact_coefficients() {
+    let scene = |wall_contact: &str| {
+        format!(
+            r#"
+seed = 3
+[[materials]]
+name = "m"
+density_kg_m3 = 3200.0
+[contact]
+kn_n_m = 5.0
+gamma_n_per_s = 10.0
+tangential = {{ model = "linear_history", kt_n_m = 1.4285714285714286, gamma_t_per_s = 5.0, mu = 0.5 }}
+[[bodies]]
+kind = "hcp"
+min_m = [0.0, 0.0, 0.02]
+max_m = [0.2, 0.2, 0.1]
+spacing_m = 0.045
+radius = {{ dist = "inv_d", r_min_m = 0.01, r_max_m = 0.015 }}
+material = "m"
+[uniform_field]
+g_m_s2 = [0.0, 0.0, -9.80665e-3]
+[[walls]]
+kind = "plane"
+point_m = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+{wall_contact}
+[[phases]]
+kind = "run"
+time_s = 2.0
+"#
+        )
+    };
+    let run = |text: &str| {
+        let s = Scene::from_toml_str(text, Path::new(".")).unwrap();
+        run_scene(&s, &mut |_| {}).unwrap()
+    };
+    let pair = run(&scene(""));
+    let stiff = run(&scene(
+        "contact = { kn_n_m = 500.0, gamma_n_per_s = 10.0, kt_n_m = 142.85714285714286, gamma_t_per_s = 5.0, mu = 0.3 }",
+    ));
+    // k_n × 100 against a lone grain (m_eff = m, twice the pair's m_eff of two equal grains):
+    // the wall's contact time is 10/√2 ≈ 7× shorter, so the step is too.
+    let ratio = pair.dt_s / stiff.dt_s;
+    assert!(ratio > 5.0 && ratio < 9.0, "dt ratio {ratio}");
+    let e = scene_err(&scene("contact = { kn_n_m = 500.0, gamma_n_per_s = 10.0, kt_n_m = 1.0, gamma_t_per_s = 5.0, muu = 0.3 }"));
+    assert!(e.contains("muu"), "{e}");
+}

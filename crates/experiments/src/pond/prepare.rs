@@ -194,6 +194,7 @@ fn walls(spec: &PondSpec, phase: u8) -> Vec<Wall> {
         .map(|shape| Wall {
             shape,
             cohesive: false,
+            material: None,
         })
         .collect()
 }
