@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Regenerate the LAMMPS reference files of the rubble-dem cross-check
-# (crates/dem/tests/lammps_crosscheck.rs reads them; they are committed so the test needs no LAMMPS).
+# (crates/bench/tests/lammps_crosscheck.rs reads them; they are committed so the test needs no LAMMPS).
 # Needs `lmp` (apt-get install -y lammps: LAMMPS 29 Sep 2021).  Usage: bench/crosscheck/run_lammps.sh
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-data="$here/../../crates/dem/tests/data"
+data="$here/../../crates/bench/tests/data"
 mkdir -p "$data"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -420,7 +420,7 @@ fn real_main() -> Result<ExitCode> {
             lammps,
             shared_bench,
         } => {
-            use rubble_dem::bench::{run_bench, BenchCase, BenchOptions, PeerMode};
+            use rubble_bench::{run_bench, BenchCase, BenchOptions, PeerMode};
             let lammps = match lammps.as_str() {
                 "auto" => PeerMode::Auto,
                 "never" => PeerMode::Never,

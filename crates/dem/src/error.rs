@@ -102,7 +102,8 @@ pub enum DemError {
 /// Crate result alias.
 pub type Result<T> = std::result::Result<T, DemError>;
 
-pub(crate) fn invalid(name: &str, value: impl std::fmt::Display, allowed: &str) -> DemError {
+/// An `InvalidParameter` error naming the parameter, its value and what is allowed.
+pub fn invalid(name: &str, value: impl std::fmt::Display, allowed: &str) -> DemError {
     DemError::InvalidParameter {
         name: name.to_string(),
         value: value.to_string(),
@@ -110,7 +111,8 @@ pub(crate) fn invalid(name: &str, value: impl std::fmt::Display, allowed: &str) 
     }
 }
 
-pub(crate) fn io_err(path: &std::path::Path, source: std::io::Error) -> DemError {
+/// An I/O error naming the file.
+pub fn io_err(path: &std::path::Path, source: std::io::Error) -> DemError {
     DemError::Io {
         path: path.display().to_string(),
         source,

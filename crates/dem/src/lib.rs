@@ -13,7 +13,6 @@
 // `!(x > 0.0)` is used on purpose: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod bench;
 pub mod bodies;
 pub mod contact;
 pub mod error;

@@ -8,18 +8,18 @@
 //! (`tests/lammps_crosscheck.rs`): [`model_a_law`], [`bodies_from_lammps`], [`bridge_walls`],
 //! [`central_pull`].
 
-use crate::bodies::{Bodies, Constraint};
-use crate::contact::{
+use rubble_dem::bodies::{Bodies, Constraint};
+use rubble_dem::contact::{
     Adhesion, CohesionModel, ContactLaw, FrictionCap, LinearHistory, NoCohesion,
     NormalSpringDashpot, VanDerWaals,
 };
-use crate::error::{invalid, io_err, DemError, Result};
-use crate::gravity::{GravityMode, GravityTerm};
-use crate::io::{read_lammps_data, write_lammps_data, LammpsData};
-use crate::neighbor::PeriodicBox;
-use crate::sim::{BodyTerms, Simulation};
-use crate::terms::CentralHarmonic;
-use crate::walls::{Wall, WallShape};
+use rubble_dem::error::{invalid, io_err, DemError, Result};
+use rubble_dem::gravity::{GravityMode, GravityTerm};
+use rubble_dem::io::{read_lammps_data, write_lammps_data, LammpsData};
+use rubble_dem::neighbor::PeriodicBox;
+use rubble_dem::sim::{BodyTerms, Simulation};
+use rubble_dem::terms::CentralHarmonic;
+use rubble_dem::walls::{Wall, WallShape};
 use glam::DVec3;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -491,7 +491,7 @@ fn bench_simulation(
 
 /// Pile as a LAMMPS data set (what LAMMPS's `read_data settled_A.data` would see).
 fn to_lammps_data(bodies: &Bodies, like: &LammpsData) -> LammpsData {
-    use crate::io::LammpsAtom;
+    use rubble_dem::io::LammpsAtom;
     LammpsData {
         lo: like.lo,
         hi: like.hi,
@@ -1040,7 +1040,7 @@ mod tests {
     /// LAMMPS's mass expression, independent of the engine's `push_sphere`.
     #[test]
     fn lammps_bodies_use_lammps_mass_and_radius() {
-        use crate::io::LammpsAtom;
+        use rubble_dem::io::LammpsAtom;
         let d = LammpsData {
             lo: DVec3::ZERO,
             hi: DVec3::ONE,

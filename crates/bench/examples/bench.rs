@@ -1,9 +1,9 @@
-//! `rubble_dem::bench::run_bench` from the command line (the `rubble bench` verb does the same).
-//! Usage: cargo run --release -p rubble-dem --example bench -- [--steps N] [--gravity-steps N]
+//! `rubble_bench::run_bench` from the command line (the `rubble bench` verb does the same).
+//! Usage: cargo run --release -p rubble-bench --example bench -- [--steps N] [--gravity-steps N]
 //!        [--threads 1,2] [--cases settling,settled,grav-direct,grav-tree,grav-direct-k10]
 //!        [--no-lammps] [--shared DIR]
 
-use rubble_dem::bench::{run_bench, BenchCase, BenchOptions, PeerMode};
+use rubble_bench::{run_bench, BenchCase, BenchOptions, PeerMode};
 
 fn main() {
     let mut o = BenchOptions::default();
