@@ -4,7 +4,12 @@
 //! - `objects/<aa>/<rest-of-sha256>`: output bytes, named by their own hash;
 //! - `entries/<stage>/<key>.json`: one [`Entry`] per (stage, cache key), written last;
 //! - `last/<profile>/<stage>.json`: the [`KeyInputs`] of the newest successful run, for `explain`;
-//! - `lock`: an advisory file lock held for the whole of a `rubble run`.
+//! - `lock`: an advisory file lock: shared by every `rubble run` and `cache import` for their
+//!   whole run (so any number run at once, in any number of processes or Slurm jobs), exclusive
+//!   for `rubble clean`, which deletes the cache only when no run holds it;
+//! - `locks/<stage>/<key>.lock`: held exclusively while one process computes that stage with that
+//!   key, so a second process that needs it waits and then finds the entry instead of computing
+//!   it again. No lock is held across stages.
 //!
 //! Invariants:
 //! - every file is written to a temporary name in the same directory, fsynced and renamed, so a reader
@@ -188,7 +193,7 @@ pub struct Cache {
     root: PathBuf,
 }
 
-/// Exclusive advisory lock on the cache; released on drop. A second `rubble run` waits for it.
+/// An advisory file lock (flock on Unix) on the cache or on one stage key; released on drop.
 pub struct CacheLock {
     _file: File,
 }
@@ -208,27 +213,25 @@ impl Cache {
         &self.root
     }
 
-    /// Blocks until this process holds the cache exclusively (std's `File::lock`, flock on Unix).
+    /// Blocks until this process holds the cache exclusively (`rubble clean`): no run holds it.
     pub fn lock(&self, on_wait: impl FnOnce()) -> Result<CacheLock> {
-        let path = self.root.join("lock");
-        let file = File::options()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .with_context(|| format!("opening lock file {}", path.display()))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(fs::TryLockError::WouldBlock) => {
-                on_wait();
-                file.lock()
-                    .with_context(|| format!("locking {}", path.display()))?;
-            }
-            Err(fs::TryLockError::Error(e)) => {
-                return Err(e).with_context(|| format!("locking {}", path.display()))
-            }
+        lock_file(&self.root.join("lock"), true, on_wait)
+    }
+
+    /// Blocks until this process holds the cache shared (every `rubble run` and import): only an
+    /// exclusive holder (`rubble clean`) makes it wait.
+    pub fn lock_shared(&self, on_wait: impl FnOnce()) -> Result<CacheLock> {
+        lock_file(&self.root.join("lock"), false, on_wait)
+    }
+
+    /// Blocks until this process alone may compute `stage` with `key` (`locks/<stage>/<key>.lock`).
+    /// Whoever held it may have stored the entry meanwhile: check again after this returns.
+    pub fn lock_stage(&self, stage: &str, key: &str, on_wait: impl FnOnce()) -> Result<CacheLock> {
+        let path = self.root.join("locks").join(stage).join(format!("{key}.lock"));
+        if let Some(dir) = path.parent() {
+            fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        Ok(CacheLock { _file: file })
+        lock_file(&path, true, on_wait)
     }
 
     fn object_path(&self, hash: &str) -> PathBuf {
@@ -495,6 +498,30 @@ pub(crate) fn subdirs(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     }
     out.sort();
     Ok(out)
+}
+
+/// Takes an advisory lock on `path` (created if missing), exclusive or shared, calling `on_wait`
+/// first if it has to wait.
+fn lock_file(path: &Path, exclusive: bool, on_wait: impl FnOnce()) -> Result<CacheLock> {
+    let file = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(path)
+        .with_context(|| format!("opening lock file {}", path.display()))?;
+    let tried = if exclusive { file.try_lock() } else { file.try_lock_shared() };
+    match tried {
+        Ok(()) => {}
+        Err(fs::TryLockError::WouldBlock) => {
+            on_wait();
+            if exclusive { file.lock() } else { file.lock_shared() }
+                .with_context(|| format!("locking {}", path.display()))?;
+        }
+        Err(fs::TryLockError::Error(e)) => {
+            return Err(e).with_context(|| format!("locking {}", path.display()))
+        }
+    }
+    Ok(CacheLock { _file: file })
 }
 
 /// Writes `bytes` to `path` so that readers see the old file or the complete new one: temp file in

@@ -24,6 +24,26 @@ pub type Outputs = BTreeMap<String, Vec<u8>>;
 type ParamsFn<C> = Arc<dyn Fn(&C) -> serde_json::Value + Send + Sync>;
 type RunFn = Arc<dyn Fn(&StageInput) -> Result<Outputs> + Send + Sync>;
 
+/// What a stage's worker reports to the scheduler.
+enum Done {
+    /// It ran (or failed); `lock` is the stage-key lock, released once the entry is stored.
+    Ran {
+        id: String,
+        inputs: KeyInputs,
+        out: Result<Outputs>,
+        elapsed: f64,
+        rebuilt: Option<String>,
+        warnings: Vec<String>,
+        lock: Option<crate::cache::CacheLock>,
+    },
+    /// Another process stored the entry while this one waited for the stage-key lock.
+    CachedMeanwhile {
+        id: String,
+        inputs: KeyInputs,
+        entry: Entry,
+    },
+}
+
 /// One node of the DAG.
 #[derive(Clone)]
 pub struct Stage<C> {
@@ -533,15 +553,7 @@ impl<C: Sync> Dag<C> {
         };
         let mut pending: Vec<String> = order.clone();
         let mut running = 0usize;
-        #[allow(clippy::type_complexity)]
-        let (tx, rx) = mpsc::channel::<(
-            String,
-            KeyInputs,
-            Result<Outputs>,
-            f64,
-            Option<String>,
-            Vec<String>,
-        )>();
+        let (tx, rx) = mpsc::channel::<Done>();
 
         std::thread::scope(|scope| -> Result<()> {
             loop {
@@ -686,9 +698,33 @@ impl<C: Sync> Dag<C> {
                     let scratch = cache.scratch_dir(&id, &inputs.key());
                     let checkpoint_every_s = opts.checkpoint_every_s;
                     let threads = opts.threads_per_stage.max(1);
+                    let recheck = !forced.contains(&id);
                     running += 1;
                     scope.spawn(move || {
                         let progress = StageProgress::with_log(&id, multi, log_lines);
+                        // One process computes a (stage, key) at a time; another that needs it
+                        // waits here and then takes the entry the first one stored. Held until
+                        // this run has stored its own entry (the lock travels with the result).
+                        let key = inputs.key();
+                        let lock = match cache.lock_stage(&id, &key, || {
+                            progress.note("waiting: another process is computing this stage")
+                        }) {
+                            Ok(l) => l,
+                            Err(e) => {
+                                progress.finish();
+                                let _ = tx.send(Done::Ran {
+                                    id, inputs, out: Err(e), elapsed: 0.0, rebuilt, warnings: vec![], lock: None,
+                                });
+                                return;
+                            }
+                        };
+                        if recheck {
+                            if let EntryState::Valid(entry) = cache.load_entry(&inputs) {
+                                progress.finish();
+                                let _ = tx.send(Done::CachedMeanwhile { id, inputs, entry });
+                                return;
+                            }
+                        }
                         let input = StageInput {
                             stage: &id,
                             profile,
@@ -724,7 +760,9 @@ impl<C: Sync> Dag<C> {
                         progress.finish();
                         let elapsed = t0.elapsed().as_secs_f64() + progress.prior_wall_s();
                         let warnings = progress.take_warnings();
-                        let _ = tx.send((id, inputs, out, elapsed, rebuilt, warnings));
+                        let _ = tx.send(Done::Ran {
+                            id, inputs, out, elapsed, rebuilt, warnings, lock: Some(lock),
+                        });
                     });
                 }
                 if running == 0 {
@@ -734,9 +772,38 @@ impl<C: Sync> Dag<C> {
                     bail!("scheduler stalled with pending stages {pending:?}");
                 }
                 // Wait for one worker to finish and record it.
-                let (id, inputs, out, elapsed, rebuilt, warnings) =
-                    rx.recv().expect("workers hold a sender");
+                let done = rx.recv().expect("workers hold a sender");
                 running -= 1;
+                let (id, inputs, out, elapsed, rebuilt, warnings, _lock) = match done {
+                    Done::Ran { id, inputs, out, elapsed, rebuilt, warnings, lock } => {
+                        (id, inputs, out, elapsed, rebuilt, warnings, lock)
+                    }
+                    Done::CachedMeanwhile { id, inputs, entry } => {
+                        let shown = cache.record_last(opts.profile, &inputs).and_then(|_| match opts.out_dir {
+                            Some(out) => materialise(cache, out, &entry),
+                            None => Ok(()),
+                        });
+                        if let Err(e) = shown {
+                            let msg = format!("{e:#}");
+                            say(format!("{:>10}  {:<24} {msg}", "FAILED", id));
+                            results.insert(id.clone(), Err(msg.clone()));
+                            report.events.push(StageEvent { stage: id, outcome: Outcome::Failed(msg), elapsed_s: 0.0, warnings: vec![] });
+                            continue;
+                        }
+                        say(format!(
+                            "{:>10}  {:<24} (another process computed it meanwhile, {:.2} s)",
+                            "cached", id, entry.elapsed_s
+                        ));
+                        results.insert(id.clone(), Ok(entry));
+                        report.events.push(StageEvent {
+                            stage: id,
+                            outcome: Outcome::Cached,
+                            elapsed_s: 0.0,
+                            warnings: vec![],
+                        });
+                        continue;
+                    }
+                };
                 match out.and_then(|o| {
                     let scratch = cache.scratch_dir(&id, &inputs.key());
                     let e = cache.store_entry(opts.profile, inputs, &o, elapsed)?;

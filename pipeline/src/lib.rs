@@ -10,4 +10,5 @@ pub mod cache;
 pub mod config;
 pub mod dag;
 pub mod plan;
+pub mod slurm;
 pub mod stages;

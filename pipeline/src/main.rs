@@ -59,6 +59,34 @@ enum Command {
         /// an interrupted run resumes from it and ends in the same bytes.
         #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
         checkpoint_every: f64,
+        /// Where stages run: `in-process` (here, --jobs at a time) or `slurm` (one `sbatch` job
+        /// per stage not cached, `--dependency=afterok` on its upstream jobs, each a `rubble run`
+        /// of that stage against this cache, which must be on a filesystem every node sees).
+        #[arg(long, default_value = "in-process", value_parser = ["in-process", "slurm"])]
+        executor: String,
+        /// Slurm partition for the jobs (`--executor slurm`).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Extra `sbatch` argument for every job, repeatable (`--sbatch-arg=--account=geo`).
+        #[arg(long = "sbatch-arg", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
+        /// Time limit of a job whose stage has no recorded or borrowed cost [minutes]; others get
+        /// twice their cost plus 10 minutes.
+        #[arg(long, default_value_t = 1440)]
+        default_time_min: u64,
+    },
+    /// The jobs `rubble run --executor slurm` submitted: each stage pending, running, done or
+    /// failed, with its Slurm job id and log.
+    Status {
+        /// Stages to show (and what they need); default: all.
+        stages: Vec<String>,
+        #[arg(long, env = "PROFILE")]
+        profile: Option<String>,
+    },
+    /// Cancel every job of the profile's Slurm run that is still queued or running.
+    Cancel {
+        #[arg(long, env = "PROFILE")]
+        profile: Option<String>,
     },
     /// List stages with their dependencies and whether they are fresh, stale or partial (stale,
     /// with a checkpoint that the next run resumes from).
@@ -172,11 +200,11 @@ enum CacheCommand {
     Import { dir: PathBuf },
 }
 
-/// The cache lock, saying so when another `rubble run` holds it and this one waits.
+/// The cache's shared lock (runs and imports), saying so when `rubble clean` holds it.
 fn lock_or_wait(cache: &Cache) -> Result<rubble_pipeline::cache::CacheLock> {
-    cache.lock(|| {
+    cache.lock_shared(|| {
         eprintln!(
-            "waiting for another rubble run to release {}",
+            "waiting for `rubble clean` (or another exclusive holder) to release {}",
             cache.root().display()
         )
     })
@@ -245,6 +273,10 @@ fn real_main() -> Result<ExitCode> {
             threads,
             out,
             checkpoint_every,
+            executor,
+            partition,
+            sbatch_args,
+            default_time_min,
         } => {
             let t0 = Instant::now();
             // rayon's own default: RAYON_NUM_THREADS, else the number of cores.
@@ -262,6 +294,37 @@ fn real_main() -> Result<ExitCode> {
             let cache = Cache::open(&cache_dir)?;
             let _lock = lock_or_wait(&cache)?;
             cache.record_last_profile(&profile)?;
+            if executor == "slurm" {
+                let abs = |p: &Path| -> Result<PathBuf> {
+                    Ok(if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir()?.join(p) })
+                };
+                let o = rubble_pipeline::slurm::SlurmOptions {
+                    partition,
+                    sbatch_args,
+                    cpus_per_job: (threads / jobs.max(1)).max(1),
+                    default_time_min,
+                    exe: std::env::current_exe()?,
+                    root: abs(&root)?,
+                    cache_dir: abs(&cache_dir)?,
+                    out_dir: abs(&root.join(&out))?,
+                    profile: profile.clone(),
+                    checkpoint_every_s: checkpoint_every,
+                };
+                let r = rubble_pipeline::slurm::submit(&dag, &config, &cache, &resolver, &targets, &o)?;
+                for (s, j) in &r.submitted {
+                    eprintln!("{:>10}  {:<24} job {j}", "submitted", s);
+                }
+                for (s, j) in &r.still_queued {
+                    eprintln!("{:>10}  {:<24} job {j} (still queued or running)", "waiting", s);
+                }
+                eprintln!(
+                    "{} submitted, {} still queued, {} cached; `rubble status --profile {profile}` follows them, `rubble cancel --profile {profile}` stops them",
+                    r.submitted.len(),
+                    r.still_queued.len(),
+                    r.cached.len()
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
             let out_dir = root.join(&out).join(&profile);
             let report = dag.run(
                 &config,
@@ -411,6 +474,36 @@ fn real_main() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Status { stages: targets, profile } => {
+            let cache = Cache::open(&cache_dir)?;
+            let (profile, why) = chosen_profile(profile, &cache);
+            let config = Config::load(&root, &profile)?;
+            let dag = stages::paper_dag(&config)?;
+            let resolver = ManifestResolver::new(&config)?;
+            let rows = rubble_pipeline::slurm::status(&dag, &config, &cache, &resolver, &profile, &targets)?;
+            println!("profile `{profile}` ({why})");
+            let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+            for r in &rows {
+                *counts.entry(r.state.clone()).or_default() += 1;
+                println!(
+                    "{:<36} {:<14} {}{}",
+                    r.stage,
+                    r.state,
+                    r.job_id.as_deref().map(|j| format!("job {j}")).unwrap_or_default(),
+                    r.log.as_ref().filter(|_| r.state == "failed").map(|l| format!("  log {}", l.display())).unwrap_or_default()
+                );
+            }
+            let summary: Vec<String> = counts.iter().map(|(s, n)| format!("{n} {s}")).collect();
+            println!("{}", summary.join(", "));
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Cancel { profile } => {
+            let cache = Cache::open(&cache_dir)?;
+            let (profile, _) = chosen_profile(profile, &cache);
+            let ids = rubble_pipeline::slurm::cancel(&cache, &profile)?;
+            eprintln!("cancelled {} job(s) of profile `{profile}`{}", ids.len(), if ids.is_empty() { String::new() } else { format!(": {}", ids.join(" ")) });
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Scene { .. } => unreachable!("scene commands return before the root is sought"),
         Command::Bench {
             steps,
@@ -493,6 +586,14 @@ fn real_main() -> Result<ExitCode> {
         }
         Command::Clean { outputs, out } => {
             if cache_dir.exists() {
+                // Never delete a cache under a running `rubble run` (or a Slurm job's).
+                let cache = Cache::open(&cache_dir)?;
+                let _lock = cache.lock(|| {
+                    eprintln!(
+                        "waiting for the rubble runs using {} to finish before deleting it",
+                        cache_dir.display()
+                    )
+                })?;
                 std::fs::remove_dir_all(&cache_dir)
                     .with_context(|| format!("removing {}", cache_dir.display()))?;
                 eprintln!("removed {}", cache_dir.display());
@@ -636,27 +737,16 @@ fn plan(
     nodes: &[usize],
     cores: usize,
 ) -> Result<()> {
-    use rubble_pipeline::plan::{critical_path, predicted_wall_s, seed_family, PlanStage};
-    // Recorded: the cached run's time, else this profile's last run of the stage.
-    let mut recorded = std::collections::BTreeMap::new();
-    for (id, fresh) in status {
-        let t = match fresh {
-            Freshness::Fresh { ran_for_s } => Some(*ran_for_s),
-            Freshness::Stale(_) => cache
-                .last_inputs(profile, id)
-                .and_then(|k| cache.read_entry(id, &k.key()).ok().flatten())
-                .map(|e| e.elapsed_s),
-        };
-        if let Some(t) = t {
-            recorded.insert(id.clone(), t);
-        }
-    }
-    let mut family: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
-    for (id, t) in &recorded {
-        family.entry(seed_family(id)).or_default().push(*t);
-    }
+    use rubble_pipeline::plan::{critical_path, estimates, predicted_wall_s, Estimate, PlanStage};
+    let est = estimates(cache, profile, status);
+    let recorded = est.values().filter(|e| matches!(e, Estimate::Recorded(_))).count();
+    let borrowed = est.values().filter(|e| matches!(e, Estimate::Borrowed(_))).count();
+    let unknown: Vec<String> = est
+        .iter()
+        .filter(|(_, e)| matches!(e, Estimate::Unknown))
+        .map(|(id, _)| id.clone())
+        .collect();
     let (mut all, mut todo) = (vec![], vec![]);
-    let (mut borrowed, mut unknown) = (0usize, vec![]);
     for (id, fresh) in status {
         let s = dag.stage(id)?;
         let deps: Vec<String> = s
@@ -665,19 +755,7 @@ fn plan(
             .chain(s.optional_deps.iter())
             .map(|d| d.to_string())
             .collect();
-        let cost = match recorded.get(id) {
-            Some(&t) => t,
-            None => match family.get(&seed_family(id)) {
-                Some(ts) => {
-                    borrowed += 1;
-                    ts.iter().sum::<f64>() / ts.len() as f64
-                }
-                None => {
-                    unknown.push(id.clone());
-                    0.0
-                }
-            },
-        };
+        let cost = est[id].seconds().unwrap_or(0.0);
         let remaining = if matches!(fresh, Freshness::Fresh { .. }) { 0.0 } else { cost };
         all.push(PlanStage { id: id.clone(), deps: deps.clone(), cost_s: cost });
         todo.push(PlanStage { id: id.clone(), deps, cost_s: remaining });
@@ -688,7 +766,7 @@ fn plan(
         "{} stages, {} to run; {} costed from this cache's records, {} from the mean of their other seeds, {} without any estimate (counted as 0)",
         status.len(),
         n_todo,
-        recorded.len(),
+        recorded,
         borrowed,
         unknown.len()
     );

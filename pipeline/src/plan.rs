@@ -6,7 +6,64 @@
 //! the end of the DAG starts (Graham's list scheduling with the critical-path priority; within
 //! 2 − 1/slots of the optimum, and never below the critical path or work / slots).
 
+use crate::cache::Cache;
+use crate::dag::Freshness;
 use std::collections::BTreeMap;
+
+/// What a stage is expected to cost on one core.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Estimate {
+    /// The wall time the cache recorded for it (the cached run, else this profile's last run).
+    Recorded(f64),
+    /// The mean of its other seeds' recorded times (see [`seed_family`]).
+    Borrowed(f64),
+    /// Nothing to go by.
+    Unknown,
+}
+
+impl Estimate {
+    pub fn seconds(&self) -> Option<f64> {
+        match *self {
+            Estimate::Recorded(t) | Estimate::Borrowed(t) => Some(t),
+            Estimate::Unknown => None,
+        }
+    }
+}
+
+/// Every stage of `status` (from `Dag::explain`) with its estimate. Reads the cache: the one
+/// part of this module that is not pure.
+pub fn estimates(cache: &Cache, profile: &str, status: &[(String, Freshness)]) -> BTreeMap<String, Estimate> {
+    let mut recorded = BTreeMap::new();
+    for (id, fresh) in status {
+        let t = match fresh {
+            Freshness::Fresh { ran_for_s } => Some(*ran_for_s),
+            Freshness::Stale(_) => cache
+                .last_inputs(profile, id)
+                .and_then(|k| cache.read_entry(id, &k.key()).ok().flatten())
+                .map(|e| e.elapsed_s),
+        };
+        if let Some(t) = t {
+            recorded.insert(id.clone(), t);
+        }
+    }
+    let mut family: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for (id, t) in &recorded {
+        family.entry(seed_family(id)).or_default().push(*t);
+    }
+    status
+        .iter()
+        .map(|(id, _)| {
+            let e = match recorded.get(id) {
+                Some(&t) => Estimate::Recorded(t),
+                None => match family.get(&seed_family(id)) {
+                    Some(ts) => Estimate::Borrowed(ts.iter().sum::<f64>() / ts.len() as f64),
+                    None => Estimate::Unknown,
+                },
+            };
+            (id.clone(), e)
+        })
+        .collect()
+}
 
 /// One stage of a plan.
 #[derive(Debug, Clone, PartialEq)]

@@ -543,11 +543,12 @@ fn sigkill_at_any_moment_leaves_a_cache_that_later_runs_trust_correctly() {
     }
 }
 
-/// A run that finds the cache locked waits for the lock, says so, and completes once it is
-/// released. Here the test holds the lock itself (as a long `make paper` would), so the second
-/// run is certain to meet it; then two real runs race each other.
+/// Runs share the cache: only `rubble clean` takes it exclusively. A run that meets an exclusive
+/// holder waits, says so and completes once it is released; a shared holder (another run, a
+/// Slurm job) does not stop it. Then two real runs race each other over the whole quick report
+/// and both succeed, leaving one entry per stage.
 #[test]
-fn two_concurrent_runs_on_one_cache_both_succeed() {
+fn concurrent_runs_share_the_cache_and_wait_only_for_clean() {
     use std::io::BufRead;
     let root = scratch(true);
     let cache = root.path().join(".rubble-cache");
@@ -557,7 +558,7 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_rubble"))
         .arg("--root")
         .arg(root.path())
-        .args(["run", "--profile", "quick", "report"])
+        .args(["run", "--profile", "quick", "table1"])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -565,29 +566,27 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
     let err = child.stderr.take().unwrap();
     let reader = std::thread::spawn(move || {
         for line in std::io::BufReader::new(err).lines() {
-            let line = line.unwrap();
-            let _ = tx.send(line.clone());
+            let _ = tx.send(line.unwrap());
         }
     });
     let first = rx
         .recv_timeout(std::time::Duration::from_secs(60))
-        .expect("the second run printed nothing");
-    assert!(first.contains("waiting for another rubble run"), "{first}");
+        .expect("the run printed nothing");
+    assert!(first.contains("waiting for `rubble clean`"), "{first}");
     std::thread::sleep(std::time::Duration::from_millis(300));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the run went on while the cache was locked"
-    );
-    assert!(
-        !cache.join("entries").join("report").exists(),
-        "a stage ran while the cache was locked"
-    );
+    assert!(child.try_wait().unwrap().is_none(), "the run went on under an exclusive lock");
+    assert!(!cache.join("entries").join("table1").exists(), "a stage ran under an exclusive lock");
     lock.unlock().unwrap();
     let status = child.wait().unwrap();
     reader.join().unwrap();
     let rest: Vec<String> = rx.try_iter().collect();
     assert!(status.success(), "{rest:?}");
-    assert!(rest.iter().any(|l| l.contains("ran  report")), "{rest:?}");
+    assert!(rest.iter().any(|l| l.contains("ran  table1")), "{rest:?}");
+    // A shared holder does not make a run wait.
+    lock.lock_shared().unwrap();
+    let o = rubble(root.path(), &["run", "--profile", "quick", "strength"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("waiting"), "{}", stderr(&o));
     drop(lock);
     std::fs::remove_dir_all(&cache).unwrap();
 
@@ -605,8 +604,61 @@ fn two_concurrent_runs_on_one_cache_both_succeed() {
     });
     assert!(a.status.success(), "{}", stderr(&a));
     assert!(b.status.success(), "{}", stderr(&b));
+    for stage in std::fs::read_dir(cache.join("entries")).unwrap() {
+        let stage = stage.unwrap();
+        let n = std::fs::read_dir(stage.path()).unwrap().filter(|e| {
+            e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".json")
+        }).count();
+        assert_eq!(n, 1, "{:?} has {n} entries", stage.file_name());
+    }
     let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
     assert!(stderr(&o).contains("nothing to do"));
+}
+
+/// No lock is held across stages: while one process computes a settle, another process runs a
+/// different stage to the end; a third that needs the same settle waits for it and takes its
+/// entry instead of computing it again (issue 30: many Slurm jobs on one cache).
+#[test]
+fn a_stage_in_progress_blocks_only_the_same_stage() {
+    let root = scratch(true);
+    let p = root.path().join("configs/profiles/quick.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    std::fs::write(&p, text.replacen("\nenabled = false\n", "\nenabled = true\n", 1)).unwrap();
+    let cache = root.path().join(".rubble-cache");
+    let settle = "settle.L1_2-3.cs1.s1";
+    let spawn = |stage: &str| {
+        Command::new(env!("CARGO_BIN_EXE_rubble"))
+            .arg("--root")
+            .arg(root.path())
+            .args(["run", "--profile", "quick", "--jobs", "1", stage])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let mut first = spawn(settle);
+    // The settle holds its stage-key lock once its lock folder exists.
+    let t0 = std::time::Instant::now();
+    while !cache.join("locks").join(settle).exists() {
+        assert!(t0.elapsed().as_secs() < 120, "the settle never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let other = rubble(root.path(), &["run", "--profile", "quick", "table1"]);
+    assert!(other.status.success(), "{}", stderr(&other));
+    assert!(
+        first.try_wait().unwrap().is_none(),
+        "the settle ended before the other stage: this test needs a settle longer than a table"
+    );
+    let second = spawn(settle);
+    let (a, b) = (first.wait_with_output().unwrap(), second.wait_with_output().unwrap());
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert!(b.status.success(), "{}", stderr(&b));
+    let b_err = stderr(&b);
+    assert!(
+        b_err.contains("another process computed it meanwhile") || b_err.contains("cached  settle"),
+        "the second run computed the settle again: {b_err}"
+    );
+    let entries = std::fs::read_dir(cache.join("entries").join(settle)).unwrap().count();
+    assert_eq!(entries, 1);
 }
 
 #[test]
@@ -795,4 +847,124 @@ fn a_scene_runs_outside_a_checkout_and_logs_progress() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("running  short.toml"), "{err}");
     assert!(dir.path().join("out_small_bridge/timeseries.csv").is_file());
+}
+
+/// Whether a Slurm controller answers (`.ci/slurm.sh start`, which `make test` runs, starts one).
+/// In CI it must: there the test fails instead of being skipped.
+fn slurm_up() -> bool {
+    let up = Command::new("sinfo").arg("-h").output().is_ok_and(|o| o.status.success());
+    if !up {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI=true but no Slurm controller answers `sinfo`: `.ci/slurm.sh start` (run by `make test`) should have started one"
+        );
+        eprintln!("skipped: no Slurm here (`make test` starts one as root on Debian: .ci/slurm.sh)");
+    }
+    up
+}
+
+/// Polls `rubble status` until no stage of the run is pending or running.
+fn wait_for_jobs(root: &Path, targets: &[&str]) -> String {
+    let t0 = std::time::Instant::now();
+    loop {
+        let mut args = vec!["status", "--profile", "quick"];
+        args.extend(targets);
+        let o = rubble(root, &args);
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let busy = text.lines().any(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w.len() >= 2 && ["pending", "running", "configuring", "completing"].contains(&w[1])
+        });
+        if !busy {
+            return text;
+        }
+        assert!(t0.elapsed().as_secs() < 600, "jobs still queued after 10 min:\n{text}");
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+}
+
+/// The Slurm executor (issue 30) on a real one-node Slurm: quick-profile stages (the analytic
+/// side, a bridge settle and pull, an aggregate spun up: dependencies two deep) submitted as one
+/// job each end in the same bytes as the in-process run; a second submission submits nothing; a
+/// settle whose job is killed mid-run (as a time limit would) is resubmitted by the next run and
+/// resumes from its checkpoint to the same bytes.
+#[test]
+fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed_job() {
+    if !slurm_up() {
+        return;
+    }
+    let targets = ["table1", "fig_size_distribution", "pull.L1_2-3.cs1.s2", "spinup.B0.s1"];
+    let setup = |root: &Path| {
+        let p = root.join("configs/profiles/quick.toml");
+        let text = std::fs::read_to_string(&p).unwrap();
+        // [bridges] and [rubble_pile] on.
+        let text = text.replacen("\nenabled = false\n", "\nenabled = true\n", 2);
+        std::fs::write(&p, text).unwrap();
+    };
+    let reference = scratch(true);
+    setup(reference.path());
+    let mut args = vec!["run", "--profile", "quick"];
+    args.extend(targets);
+    let o = rubble(reference.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tree = |root: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+        snapshot_tree(&root.join("out/quick"))
+            .into_iter()
+            .map(|(p, b)| (p.strip_prefix(root).unwrap().to_path_buf(), b))
+            .collect()
+    };
+    let want = tree(reference.path());
+
+    let root = scratch(true);
+    setup(root.path());
+    let mut slurm = vec!["run", "--profile", "quick", "--executor", "slurm", "--threads", "1", "--jobs", "1"];
+    slurm.extend(targets);
+    let o = rubble(root.path(), &slurm);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("submitted"), "{}", stderr(&o));
+    let status = wait_for_jobs(root.path(), &targets);
+    assert!(!status.contains("failed"), "{status}");
+    let got = tree(root.path());
+    assert_eq!(got.len(), want.len(), "{status}");
+    for ((gp, gb), (wp, wb)) in got.iter().zip(&want) {
+        assert_eq!(gp, wp);
+        assert!(gb == wb, "{} differs between Slurm and in-process", gp.display());
+    }
+    // Everything is cached: nothing is submitted.
+    let o = rubble(root.path(), &slurm);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("0 submitted, 0 still queued"), "{}", stderr(&o));
+
+    // A settle killed mid-run resumes when resubmitted.
+    let settle = "settle.L1_2-3.cs1.s1";
+    let mut one = vec!["run", "--profile", "quick", "--executor", "slurm", "--threads", "1", "--jobs", "1", "--checkpoint-every", "1"];
+    one.push(settle);
+    let o = rubble(root.path(), &one);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let partial = root.path().join(".rubble-cache/partial").join(settle);
+    let t0 = std::time::Instant::now();
+    while std::fs::read_dir(&partial).map_or(true, |mut d| d.next().is_none()) {
+        assert!(t0.elapsed().as_secs() < 300, "no checkpoint appeared");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let o = rubble(root.path(), &["cancel", "--profile", "quick"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cancelled 1 job"), "{}", stderr(&o));
+    let status = wait_for_jobs(root.path(), &[settle]);
+    assert!(status.contains("failed"), "the cancelled settle should show as failed: {status}");
+    let o = rubble(root.path(), &one);
+    assert!(stderr(&o).contains("1 submitted"), "{}", stderr(&o));
+    let status = wait_for_jobs(root.path(), &[settle]);
+    assert!(status.lines().any(|l| l.starts_with(settle) && l.contains("done")), "{status}");
+    let log = std::fs::read_to_string(
+        root.path().join(".rubble-cache/slurm/logs/quick").join(format!("{settle}.log")),
+    )
+    .unwrap();
+    assert!(log.contains("resuming from the checkpoint"), "{log}");
+    let o = rubble(reference.path(), &["run", "--profile", "quick", settle]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let state = |r: &Path| std::fs::read(r.join("out/quick").join(settle).join("state.json")).unwrap();
+    assert!(state(root.path()) == state(reference.path()), "the resumed settle differs");
 }
