@@ -136,6 +136,10 @@ enum Command {
         /// Thread counts (LAMMPS: MPI ranks), comma-separated, each 1–1024.
         #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = count_1_to_1024())]
         threads: Vec<usize>,
+        /// Timed runs per case and thread count, engine and LAMMPS alternating (1–100); the
+        /// table shows the medians and their spread.
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
         /// Cases, comma-separated: settling, settled, settled-vdw (the cohesion term), grav-direct,
         /// grav-tree, grav-direct-k10.
         #[arg(
@@ -509,6 +513,7 @@ fn real_main() -> Result<ExitCode> {
             steps,
             gravity_steps,
             threads,
+            repeats,
             cases,
             lammps,
             shared_bench,
@@ -524,6 +529,7 @@ fn real_main() -> Result<ExitCode> {
                 steps,
                 gravity_steps,
                 threads,
+                repeats,
                 cases: cases
                     .iter()
                     .map(|c| BenchCase::parse(c))

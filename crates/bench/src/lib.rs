@@ -197,6 +197,9 @@ pub struct BenchOptions {
     pub gravity_steps: u64,
     /// Rayon thread counts (LAMMPS: MPI ranks).
     pub threads: Vec<usize>,
+    /// Timed runs of each (case, threads), engine and LAMMPS alternating, so both see the same
+    /// load on a shared machine; rows report the medians and the spread.
+    pub repeats: usize,
     /// Cases to time.
     pub cases: Vec<BenchCase>,
     /// LAMMPS peer.
@@ -211,6 +214,7 @@ impl Default for BenchOptions {
             steps: 20_000,
             gravity_steps: 200,
             threads: vec![1, 2],
+            repeats: 3,
             cases: BenchCase::ALL.to_vec(),
             lammps: PeerMode::Auto,
             shared_bench_dir: PathBuf::from("../shared/bench"),
@@ -236,6 +240,9 @@ impl BenchOptions {
         }
         if self.cases.is_empty() {
             return Err(invalid("cases", "[]", "at least one case"));
+        }
+        if self.repeats == 0 || self.repeats > 100 {
+            return Err(invalid("repeats", self.repeats, "integer in 1..=100"));
         }
         Ok(())
     }
@@ -272,24 +279,57 @@ pub struct BenchRow {
     pub threads: usize,
     /// Timed steps.
     pub steps: u64,
-    /// Engine wall time of the timed steps \[s\].
+    /// Engine wall time of the timed steps \[s\], the median run.
     pub engine_s: f64,
-    /// Engine particle-steps/s.
+    /// Engine particle-steps/s of the median run.
     pub engine_particle_steps_per_s: f64,
+    /// Engine particle-steps/s of every run, in run order.
+    pub engine_rates: Vec<f64>,
+    /// LAMMPS particle-steps/s of every run, in run order (alternating with the engine's).
+    pub lammps_rates: Vec<f64>,
     /// Engine N² pair interactions/s (direct gravity cases: N(N−1)/2 per refresh).
     pub engine_pairs_per_s: Option<f64>,
     /// Mean coordination number (2 × body–body contacts / N) at the end.
     pub coordination: f64,
-    /// LAMMPS peer (same case, same steps, as many MPI ranks as threads).
+    /// LAMMPS peer (same case, same steps, as many MPI ranks as threads), its median run.
     pub lammps: Option<PeerResult>,
 }
 
+/// The median (the mean of the middle two for an even count); NaN for none.
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// Half the range over the median, in percent ("±x %"); "-" for fewer than two runs.
+pub fn spread_pct(v: &[f64]) -> String {
+    if v.len() < 2 {
+        return "-".into();
+    }
+    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    format!("±{:.0}%", 50.0 * (hi - lo) / median(v))
+}
+
+/// The run whose rate is the median (the lower middle one for an even count).
+fn median_run(runs: Vec<PeerResult>) -> Option<PeerResult> {
+    let mut runs = runs;
+    runs.sort_by(|a, b| a.rate.total_cmp(&b.rate));
+    let k = runs.len().saturating_sub(1) / 2;
+    runs.into_iter().nth(k)
+}
+
 impl BenchRow {
-    /// Engine ÷ LAMMPS particle-steps/s (> 1: engine faster).
+    /// Median engine ÷ median LAMMPS particle-steps/s (> 1: engine faster).
     pub fn ratio(&self) -> Option<f64> {
-        self.lammps
-            .as_ref()
-            .map(|p| self.engine_particle_steps_per_s / p.rate)
+        if self.lammps_rates.is_empty() {
+            return None;
+        }
+        Some(median(&self.engine_rates) / median(&self.lammps_rates))
     }
 }
 
@@ -300,8 +340,12 @@ pub struct GravityAloneRow {
     pub threads: usize,
     /// Evaluations timed.
     pub evaluations: u64,
-    /// Engine N(N−1)/2 pair interactions/s.
+    /// Engine N(N−1)/2 pair interactions/s, the median run.
     pub engine_pairs_per_s: f64,
+    /// Engine pairs/s of every run.
+    pub engine_rates: Vec<f64>,
+    /// LAMMPS pairs/s of every run.
+    pub lammps_rates: Vec<f64>,
     /// LAMMPS (`in.gravity.lmp -var mode gravonly`), pairs/s.
     pub lammps: Option<PeerResult>,
 }
@@ -319,6 +363,8 @@ pub struct BenchReport {
     pub lammps_note: String,
     /// Rayon/CPU notes (logical CPUs seen).
     pub cpus: usize,
+    /// Timed runs per (case, threads) and side.
+    pub repeats: usize,
 }
 
 fn sci(x: f64) -> String {
@@ -335,32 +381,33 @@ impl fmt::Display for BenchReport {
         writeln!(f, "LAMMPS peer: {}", self.lammps_note)?;
         writeln!(
             f,
-            "{:<16} {:>3} {:>6} {:>9} {:>14} {:>14} {:>7} {:>14} {:>8}",
+            "{:<16} {:>3} {:>6} {:>9} {:>14} {:>6} {:>14} {:>7} {:>14} {:>6} {:>8}",
             "case",
             "thr",
             "steps",
             "engine s",
             "part-steps/s",
+            "spread",
             "N2 pairs/s*",
             "Z",
             "LAMMPS p-s/s",
+            "spread",
             "ratio"
         )?;
         for r in &self.rows {
             writeln!(
                 f,
-                "{:<16} {:>3} {:>6} {:>9.3} {:>14} {:>14} {:>7.3} {:>14} {:>8}",
+                "{:<16} {:>3} {:>6} {:>9.3} {:>14} {:>6} {:>14} {:>7.3} {:>14} {:>6} {:>8}",
                 r.case.name(),
                 r.threads,
                 r.steps,
                 r.engine_s,
-                sci(r.engine_particle_steps_per_s),
+                sci(median(&r.engine_rates)),
+                spread_pct(&r.engine_rates),
                 r.engine_pairs_per_s.map(sci).unwrap_or_else(|| "-".into()),
                 r.coordination,
-                r.lammps
-                    .as_ref()
-                    .map(|p| sci(p.rate))
-                    .unwrap_or_else(|| "-".into()),
+                if r.lammps_rates.is_empty() { "-".into() } else { sci(median(&r.lammps_rates)) },
+                spread_pct(&r.lammps_rates),
                 r.ratio()
                     .map(|x| format!("{x:.2}"))
                     .unwrap_or_else(|| "-".into()),
@@ -368,8 +415,10 @@ impl fmt::Display for BenchReport {
         }
         writeln!(
             f,
-            "ratio = engine / LAMMPS at equal threads = MPI ranks; Z = 2 contacts / N at the end; \
-             * N(N-1)/2 gravity pairs per refresh over the whole step time (contacts included)"
+            "ratio = median engine / median LAMMPS at equal threads = MPI ranks over {} alternating \
+             runs each (spread: half the range over the median); Z = 2 contacts / N at the end; \
+             * N(N-1)/2 gravity pairs per refresh over the whole step time (contacts included)",
+            self.repeats
         )?;
         // What each declared term costs: the time per step of each case over `settled` (contacts
         // only, the same pile) at the same thread count, from this one invocation.
@@ -410,21 +459,23 @@ impl fmt::Display for BenchReport {
             )?;
             writeln!(
                 f,
-                "{:<16} {:>3} {:>6} {:>14} {:>14} {:>8}",
-                "", "thr", "evals", "engine pairs/s", "LAMMPS pairs/s", "ratio"
+                "{:<16} {:>3} {:>6} {:>14} {:>6} {:>14} {:>6} {:>8}",
+                "", "thr", "evals", "engine pairs/s", "spread", "LAMMPS pairs/s", "spread", "ratio"
             )?;
             for g in &self.gravity_alone {
                 writeln!(
                     f,
-                    "{:<16} {:>3} {:>6} {:>14} {:>14} {:>8}",
+                    "{:<16} {:>3} {:>6} {:>14} {:>6} {:>14} {:>6} {:>8}",
                     "grav-alone",
                     g.threads,
                     g.evaluations,
                     sci(g.engine_pairs_per_s),
+                    spread_pct(&g.engine_rates),
                     g.lammps
                         .as_ref()
                         .map(|p| sci(p.rate))
                         .unwrap_or_else(|| "-".into()),
+                    spread_pct(&g.lammps_rates),
                     g.lammps
                         .as_ref()
                         .map(|p| format!("{:.2}", g.engine_pairs_per_s / p.rate))
@@ -558,13 +609,15 @@ pub fn run_bench(
     let settling = cases.contains(&BenchCase::Settling);
     let direct = cases.contains(&BenchCase::GravityDirect);
     let nt = opts.threads.len();
+    let reps = opts.repeats;
     let engine_stages =
-        cases.len() * nt + usize::from(need_pile && !settling) + usize::from(direct) * nt;
+        (cases.len() * nt + usize::from(direct) * nt) * reps + usize::from(need_pile && !settling);
     let peer_stages = if peer.is_some() {
         (usize::from(settling)
             + usize::from(cases.contains(&BenchCase::Settled))
             + 2 * usize::from(direct))
             * nt
+            * reps
     } else {
         0
     };
@@ -638,29 +691,24 @@ pub fn run_bench(
     let mut pile: Option<LammpsData> = None;
     if settling {
         for &t in &opts.threads {
-            tell(format!("settling, {}", who(t)), &mut done);
-            let (mut row, bodies) = pool(t)?.install(|| -> Result<(BenchRow, Bodies)> {
-                let mut sim = bench_simulation(&lattice, None)?;
-                let t0 = Instant::now();
-                sim.run(opts.steps)?;
-                let secs = t0.elapsed().as_secs_f64();
-                let row = BenchRow {
-                    case: BenchCase::Settling,
-                    threads: t,
-                    steps: opts.steps,
-                    engine_s: secs,
-                    engine_particle_steps_per_s: (n as u64 * opts.steps) as f64 / secs,
-                    engine_pairs_per_s: None,
-                    coordination: coordination(&sim),
-                    lammps: None,
-                };
-                Ok((row, sim.bodies))
-            })?;
-            if peer.is_some() {
-                tell(format!("lammps settling, {t} ranks"), &mut done);
-                row.lammps = peer_run(t, &SETTLING, opts.steps)?;
+            let (mut secs, mut peer_runs, mut last) = (Vec::new(), Vec::new(), None);
+            for k in 1..=reps {
+                tell(format!("settling, {}, run {k} of {reps}", who(t)), &mut done);
+                let (s, z, bodies) = pool(t)?.install(|| -> Result<(f64, f64, Bodies)> {
+                    let mut sim = bench_simulation(&lattice, None)?;
+                    let t0 = Instant::now();
+                    sim.run(opts.steps)?;
+                    Ok((t0.elapsed().as_secs_f64(), coordination(&sim), sim.bodies))
+                })?;
+                secs.push(s);
+                if peer.is_some() {
+                    tell(format!("lammps settling, {t} ranks, run {k} of {reps}"), &mut done);
+                    peer_runs.extend(peer_run(t, &SETTLING, opts.steps)?);
+                }
+                last = Some((z, bodies));
             }
-            rows.push(row);
+            let (z, bodies) = last.expect("at least one run");
+            rows.push(row_of(BenchCase::Settling, t, opts.steps, n, &secs, None, z, peer_runs));
             // Deterministic for any thread count: every run leaves the same pile.
             pile.get_or_insert_with(|| to_lammps_data(&bodies, &lattice));
         }
@@ -689,48 +737,34 @@ pub fn run_bench(
             opts.steps
         };
         for &t in &opts.threads {
-            tell(format!("{}, {}", case.name(), who(t)), &mut done);
-            let mut row = pool(t)?.install(|| -> Result<BenchRow> {
-                let (secs, z) = if case == BenchCase::SettledCohesive {
-                    timed(bench_simulation_with(pile, None, model_a_cohesive_law())?, steps)?
-                } else {
-                    timed(bench_simulation(pile, case.gravity())?, steps)?
-                };
-                // The setup evaluation is untimed; the timed steps refresh at steps k, 2k, ...
-                let pairs_per_s = match case.gravity() {
-                    Some((GravityMode::Direct, k)) => {
-                        Some(pairs(n) * (steps / k as u64) as f64 / secs)
+            let (mut secs, mut peer_runs, mut z) = (Vec::new(), Vec::new(), 0.0);
+            for k in 1..=reps {
+                tell(format!("{}, {}, run {k} of {reps}", case.name(), who(t)), &mut done);
+                let (s, zk) = pool(t)?.install(|| -> Result<(f64, f64)> {
+                    if case == BenchCase::SettledCohesive {
+                        timed(bench_simulation_with(pile, None, model_a_cohesive_law())?, steps)
+                    } else {
+                        timed(bench_simulation(pile, case.gravity())?, steps)
                     }
+                })?;
+                secs.push(s);
+                z = zk;
+                let peer_args: Option<(&[&str], &str)> = match case {
+                    BenchCase::Settled => Some((&SETTLED, "settled")),
+                    BenchCase::GravityDirect => Some((&GRAV_FULL, "contacts + N^2 gravity")),
                     _ => None,
                 };
-                Ok(BenchRow {
-                    case,
-                    threads: t,
-                    steps,
-                    engine_s: secs,
-                    engine_particle_steps_per_s: (n as u64 * steps) as f64 / secs,
-                    engine_pairs_per_s: pairs_per_s,
-                    coordination: z,
-                    lammps: None,
-                })
-            })?;
-            if peer.is_some() {
-                match case {
-                    BenchCase::Settled => {
-                        tell(format!("lammps settled, {t} ranks"), &mut done);
-                        row.lammps = peer_run(t, &SETTLED, steps)?;
-                    }
-                    BenchCase::GravityDirect => {
-                        tell(
-                            format!("lammps contacts + N^2 gravity, {t} ranks"),
-                            &mut done,
-                        );
-                        row.lammps = peer_run(t, &GRAV_FULL, steps)?;
-                    }
-                    _ => {}
+                if let (Some(_), Some((args, what))) = (&peer, peer_args) {
+                    tell(format!("lammps {what}, {t} ranks, run {k} of {reps}"), &mut done);
+                    peer_runs.extend(peer_run(t, args, steps)?);
                 }
             }
-            rows.push(row);
+            // The setup evaluation is untimed; the timed steps refresh at steps k, 2k, ...
+            let refreshes = match case.gravity() {
+                Some((GravityMode::Direct, k)) => Some((steps / k as u64) as f64),
+                _ => None,
+            };
+            rows.push(row_of(case, t, steps, n, &secs, refreshes, z, peer_runs));
         }
     }
     let mut gravity_alone = Vec::new();
@@ -739,29 +773,34 @@ pub fn run_bench(
         let bodies = bodies_from_lammps(pile);
         let g = GravityTerm::all_pairs(&bodies, rubble_gravity::G_SI, GravityMode::Direct);
         for &t in &opts.threads {
-            tell(format!("gravity alone, {}", who(t)), &mut done);
-            let secs = pool(t)?.install(|| {
-                let mut acc = vec![DVec3::ZERO; n];
-                g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
-                let t0 = Instant::now();
-                for _ in 0..opts.gravity_steps {
-                    g.accelerations(&bodies, &mut acc);
-                }
-                t0.elapsed().as_secs_f64()
-            });
-            let mut lammps = None;
-            if peer.is_some() {
-                tell(format!("lammps N^2 gravity alone, {t} ranks"), &mut done);
-                lammps = peer_run(t, &GRAV_ONLY, opts.gravity_steps)?.map(|mut r| {
-                    r.rate = pairs(n) * r.steps as f64 / r.loop_s;
-                    r
+            let (mut rates, mut peer_runs) = (Vec::new(), Vec::new());
+            for k in 1..=reps {
+                tell(format!("gravity alone, {}, run {k} of {reps}", who(t)), &mut done);
+                let secs = pool(t)?.install(|| {
+                    let mut acc = vec![DVec3::ZERO; n];
+                    g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
+                    let t0 = Instant::now();
+                    for _ in 0..opts.gravity_steps {
+                        g.accelerations(&bodies, &mut acc);
+                    }
+                    t0.elapsed().as_secs_f64()
                 });
+                rates.push(pairs(n) * opts.gravity_steps as f64 / secs);
+                if peer.is_some() {
+                    tell(format!("lammps N^2 gravity alone, {t} ranks, run {k} of {reps}"), &mut done);
+                    peer_runs.extend(peer_run(t, &GRAV_ONLY, opts.gravity_steps)?.map(|mut r| {
+                        r.rate = pairs(n) * r.steps as f64 / r.loop_s;
+                        r
+                    }));
+                }
             }
             gravity_alone.push(GravityAloneRow {
                 threads: t,
                 evaluations: opts.gravity_steps,
-                engine_pairs_per_s: pairs(n) * opts.gravity_steps as f64 / secs,
-                lammps,
+                engine_pairs_per_s: median(&rates),
+                engine_rates: rates,
+                lammps_rates: peer_runs.iter().map(|r| r.rate).collect(),
+                lammps: median_run(peer_runs),
             });
         }
     }
@@ -778,7 +817,36 @@ pub fn run_bench(
         cpus: std::thread::available_parallelism()
             .map(|c| c.get())
             .unwrap_or(1),
+        repeats: opts.repeats,
     })
+}
+
+/// A row from one (case, threads)'s timed runs: the engine's median run, every rate, and the
+/// peer's median run. `refreshes` = direct-gravity evaluations in the timed steps.
+#[allow(clippy::too_many_arguments)]
+fn row_of(
+    case: BenchCase,
+    threads: usize,
+    steps: u64,
+    n: usize,
+    secs: &[f64],
+    refreshes: Option<f64>,
+    coordination: f64,
+    peer_runs: Vec<PeerResult>,
+) -> BenchRow {
+    let engine_s = median(secs);
+    BenchRow {
+        case,
+        threads,
+        steps,
+        engine_s,
+        engine_particle_steps_per_s: (n as u64 * steps) as f64 / engine_s,
+        engine_rates: secs.iter().map(|s| (n as u64 * steps) as f64 / s).collect(),
+        lammps_rates: peer_runs.iter().map(|r| r.rate).collect(),
+        engine_pairs_per_s: refreshes.map(|k| pairs(n) * k / engine_s),
+        coordination,
+        lammps: median_run(peer_runs),
+    }
 }
 
 fn write_pile(path: &Path, pile: &LammpsData) -> Result<()> {
@@ -1061,6 +1129,18 @@ mod tests {
         assert_eq!((b.vel[0], b.omega[0]), (DVec3::X, DVec3::Y));
     }
 
+    #[test]
+    fn medians_and_spreads_of_repeated_runs() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&[]).is_nan());
+        assert_eq!(spread_pct(&[9.0, 10.0, 11.0]), "±10%");
+        assert_eq!(spread_pct(&[10.0]), "-");
+        let run = |rate| PeerResult { loop_s: 1.0, steps: 1, rate };
+        assert_eq!(median_run(vec![run(5.0), run(1.0), run(3.0)]).unwrap().rate, 3.0);
+        assert!(median_run(vec![]).is_none());
+    }
+
     /// A short run of every case on the real bench scene. `shared/bench` lies beside every
     /// checkout and CI clone, so its absence is a broken set-up, not a reason to pass.
     #[test]
@@ -1092,6 +1172,8 @@ mod tests {
                     && row.engine_particle_steps_per_s > 0.0
             );
             assert!(row.lammps.is_none() && row.ratio().is_none());
+            // Every (case, threads) was timed `repeats` times (the default, 3).
+            assert_eq!(row.engine_rates.len(), 3);
         }
         // Same physics on 1 and 2 threads: identical contact networks.
         for pair in r.rows.chunks(2) {
