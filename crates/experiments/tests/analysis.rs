@@ -149,6 +149,15 @@ fn bridge_profile_of_a_simple_cubic_cylinder() {
     assert!((phi - PI / 6.0).abs() < 0.03, "phi {phi}");
     assert!((prof.radius_m - 0.3).abs() <= s, "radius {}", prof.radius_m);
     assert!((prof.area_m2 - PI * 0.09).abs() < PI * 0.09 * 0.15);
+    // The narrowest section is a full disc of the measured radius, so "π r_b²" is that section and
+    // both yield readings divide by the same area (issue 31); Δf and the tension are read apart.
+    let disc = PI * prof.radius_m * prof.radius_m;
+    assert!((prof.area_m2 - disc).abs() <= 1e-15 * disc);
+    let r = rubble_experiments::bridge::summary::YieldReadings::new(2e-3, Some(3e-3), &prof);
+    assert_eq!(r.tension_over_section_pa, 2e-3 / prof.area_m2);
+    assert_eq!(r.delta_f_over_section_pa, Some(3e-3 / prof.area_m2));
+    let none = rubble_experiments::bridge::summary::YieldReadings::new(2e-3, None, &prof);
+    assert_eq!(none.delta_f_over_section_pa, None);
 }
 
 /// Grains coating the boulders' caps in a thin ring and a wide sheet in the gap: the slabs that

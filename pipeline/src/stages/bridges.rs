@@ -215,7 +215,8 @@ fn gravity_for(
 pub(super) const SETTLE_VERSION: u32 = 2;
 /// v3: the settle time beside the pull's numbers (the gravity check compares it).
 /// v4: the narrowest cross-section is taken only between the boulders.
-pub(super) const PULL_VERSION: u32 = 4;
+/// v5: both readings of "yield" (issue 31).
+pub(super) const PULL_VERSION: u32 = 5;
 
 /// The settle and pull stages of every run, plus the aggregate and figure stages.
 pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
@@ -282,7 +283,8 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             // v3: preparation check.
             // v4: the gravity check also compares `[bridges.gravity_large]` with the reference.
             // v5: and gives each shift over its standard error.
-            5,
+            // v6: both readings of "yield" (issue 31).
+            6,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
             |c: &Config| {
                 json!({"bridges": {
@@ -504,6 +506,7 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         let mut d = serde_json::Map::new();
         for (name, ptr) in [
             ("yield_stress_pa", "/yield_stress_pa"),
+            ("yield_delta_f_over_section_pa", "/yield_readings/delta_f_over_section_pa"),
             ("max_tension_n", "/max_tension_n"),
             ("max_connected_delta_f_n", "/max_connected_delta_f_n"),
             ("onset_delta_f_n", "/onset/delta_f_n"),

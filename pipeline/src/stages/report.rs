@@ -1247,6 +1247,19 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
     }
     writeln!(md)?;
 
+    writeln!(md, "### What \"yield\" measures (issue 31)\n")?;
+    writeln!(md, "The paper defines the yield limit as \"the end of the proportionality region in the stress-strain plot\"; its Fig. 4 plots the applied net pull Δf and its Fig. 7 a normal stress over an area it does not state. Each layer system read both ways: the bridge's largest internal tension (the base) or Δf at the end of the linear part, each over the narrowest section. That section is a full disc, so it is also the paper's π r_b² of the measured radius. The paper's L1 2–3 value is 0.012 Pa.\n")?;
+    writeln!(md, "| system | max tension / section [Pa] | Δf at the end of proportionality / section [Pa] |\n|---|---|---|")?;
+    for (k, d) in b["layers"].as_object().into_iter().flatten() {
+        writeln!(
+            md,
+            "| {k} | {} | {} |",
+            ms(&d["yield_stress_pa"]),
+            ms(&d["yield_delta_f_over_section_pa"])
+        )?;
+    }
+    writeln!(md)?;
+
     writeln!(
         md,
         "### Sensitivity to the parameters the paper omits ({})\n",

@@ -47,14 +47,41 @@ pub struct BridgeSummary {
     pub max_connected_delta_f_n: f64,
     /// Shape of the settled bridge.
     pub profile: BridgeProfile,
-    /// Max tension / narrowest cross-section \[Pa\].
+    /// Max tension / narrowest cross-section \[Pa\] (the base reading of "yield").
     pub yield_stress_pa: f64,
+    /// The same bridge read the other ways the paper's text allows (issue 31).
+    pub yield_readings: YieldReadings,
     /// Correction factors at the yield point (cohesive runs).
     pub factors: Option<CorrectionFactors>,
     /// s_yy = yield stress × r̄ \[N/m\].
     pub s_yy_direct_n_m: f64,
     /// s_yy = ideal law (measured C#, φ) × measured factors \[N/m\].
     pub s_yy_product_n_m: Option<f64>,
+}
+
+/// "Yield stress" by both readings the paper's text allows: it defines the yield limit as "the
+/// end of the proportionality region in the stress-strain plot", while its Fig. 4 plots the
+/// applied net pull Δf and its Fig. 7 a normal stress. So the force is the bridge's largest
+/// internal tension (the base) or the applied Δf at the end of proportionality, over the
+/// narrowest section. That section is a full disc (the narrowest slab is taken among those with
+/// no hole, so its area is π r_b² of the measured radius): the paper's π r_b² reading is the same
+/// area, not a third one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct YieldReadings {
+    /// Largest tension / narrowest section \[Pa\] (= `yield_stress_pa`).
+    pub tension_over_section_pa: f64,
+    /// Δf at the end of proportionality / narrowest section \[Pa\] (None without a linear part).
+    pub delta_f_over_section_pa: Option<f64>,
+}
+
+impl YieldReadings {
+    /// From the two forces and the profile's narrowest section.
+    pub fn new(max_tension_n: f64, yield_delta_f_n: Option<f64>, profile: &BridgeProfile) -> Self {
+        YieldReadings {
+            tension_over_section_pa: max_tension_n / profile.area_m2,
+            delta_f_over_section_pa: yield_delta_f_n.map(|f| f / profile.area_m2),
+        }
+    }
 }
 
 /// Analyse one pull of one settled state.
@@ -114,7 +141,8 @@ pub fn summarize(
         boulders,
         &spec,
     )?;
-    let yield_stress = max_tension / profile.area_m2;
+    let yield_readings = YieldReadings::new(max_tension, yield_df, &profile);
+    let yield_stress = yield_readings.tension_over_section_pa;
     let s_direct = yield_stress * rec.mean_grain_radius_m;
     let s_product = factors.as_ref().map(|f| {
         s_yy_from_factors(
@@ -132,6 +160,7 @@ pub fn summarize(
         max_connected_delta_f_n: max_connected,
         profile,
         yield_stress_pa: yield_stress,
+        yield_readings,
         factors,
         s_yy_direct_n_m: s_direct,
         s_yy_product_n_m: s_product,
