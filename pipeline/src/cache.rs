@@ -227,7 +227,11 @@ impl Cache {
     /// Blocks until this process alone may compute `stage` with `key` (`locks/<stage>/<key>.lock`).
     /// Whoever held it may have stored the entry meanwhile: check again after this returns.
     pub fn lock_stage(&self, stage: &str, key: &str, on_wait: impl FnOnce()) -> Result<CacheLock> {
-        let path = self.root.join("locks").join(stage).join(format!("{key}.lock"));
+        let path = self
+            .root
+            .join("locks")
+            .join(stage)
+            .join(format!("{key}.lock"));
         if let Some(dir) = path.parent() {
             fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
@@ -509,13 +513,21 @@ fn lock_file(path: &Path, exclusive: bool, on_wait: impl FnOnce()) -> Result<Cac
         .write(true)
         .open(path)
         .with_context(|| format!("opening lock file {}", path.display()))?;
-    let tried = if exclusive { file.try_lock() } else { file.try_lock_shared() };
+    let tried = if exclusive {
+        file.try_lock()
+    } else {
+        file.try_lock_shared()
+    };
     match tried {
         Ok(()) => {}
         Err(fs::TryLockError::WouldBlock) => {
             on_wait();
-            if exclusive { file.lock() } else { file.lock_shared() }
-                .with_context(|| format!("locking {}", path.display()))?;
+            if exclusive {
+                file.lock()
+            } else {
+                file.lock_shared()
+            }
+            .with_context(|| format!("locking {}", path.display()))?;
         }
         Err(fs::TryLockError::Error(e)) => {
             return Err(e).with_context(|| format!("locking {}", path.display()))

@@ -1022,7 +1022,10 @@ impl AccuracyConfig {
         }
         for &n in &b.grains_per_layer {
             if n == 0 {
-                c.fail("accuracy.bridge.grains_per_layer", "has 0; each must be ≥ 1".into());
+                c.fail(
+                    "accuracy.bridge.grains_per_layer",
+                    "has 0; each must be ≥ 1".into(),
+                );
             }
         }
         for &e in &b.energy_ratio {
@@ -1039,7 +1042,13 @@ impl AccuracyConfig {
         }
         let p = &self.pile;
         for &s in &p.steps_per_contact {
-            c.within("accuracy.pile.steps_per_contact", s, 10.0, 1000.0, "steps per contact time");
+            c.within(
+                "accuracy.pile.steps_per_contact",
+                s,
+                10.0,
+                1000.0,
+                "steps per contact time",
+            );
         }
         for (i, g) in p.gravity.iter().enumerate() {
             if g.refresh_every == 0 {
@@ -1063,10 +1072,19 @@ impl AccuracyConfig {
         }
         let a = &self.analytic;
         for &t in &a.rd_tolerances {
-            c.above_at_most("accuracy.analytic.rd_tolerances", t, 0.0, 0.5, "R_D stopping tolerance");
+            c.above_at_most(
+                "accuracy.analytic.rd_tolerances",
+                t,
+                0.0,
+                0.5,
+                "R_D stopping tolerance",
+            );
         }
         if a.rd_tolerances.is_empty() || a.simpson_intervals.is_empty() {
-            c.fail("accuracy.analytic", "needs at least one R_D tolerance and one interval count".into());
+            c.fail(
+                "accuracy.analytic",
+                "needs at least one R_D tolerance and one interval count".into(),
+            );
         }
         for &n in &a.simpson_intervals {
             if n < 2 || n % 2 == 1 || n > 10_000_000 {
@@ -1086,7 +1104,10 @@ impl AccuracyConfig {
             );
         }
         if !(1..=10_000_000).contains(&a.timing_calls) {
-            c.fail("accuracy.analytic.timing_calls", format!("is {}; must be in 1..=10 000 000", a.timing_calls));
+            c.fail(
+                "accuracy.analytic.timing_calls",
+                format!("is {}; must be in 1..=10 000 000", a.timing_calls),
+            );
         }
     }
 }
@@ -1320,16 +1341,25 @@ mod tests {
         let section = &quick[quick.find("[accuracy.bridge]").unwrap()..];
         let edited = section
             .replacen("seed = 1", "seed = 7", 1)
-            .replacen("steps_per_contact = [50.0, 100.0]", "steps_per_contact = [5.0]", 1)
+            .replacen(
+                "steps_per_contact = [50.0, 100.0]",
+                "steps_per_contact = [5.0]",
+                1,
+            )
             .replacen("    { mode = \"direct\", refresh_every = 1 },\n", "", 1);
         let text = quick.replacen(section, &edited, 1);
         assert_ne!(text, quick);
         let dir = tempfile::tempdir().unwrap();
         let bad = dir.path().join("quick.toml");
         std::fs::write(&bad, text).unwrap();
-        let e = Config::load_files(&root, "quick", &root.join("configs/rubble.toml"), &bad).unwrap_err();
+        let e = Config::load_files(&root, "quick", &root.join("configs/rubble.toml"), &bad)
+            .unwrap_err();
         let text = format!("{e}");
-        for key in ["accuracy.bridge.seed", "accuracy.bridge.steps_per_contact", "accuracy.bridge.gravity"] {
+        for key in [
+            "accuracy.bridge.seed",
+            "accuracy.bridge.steps_per_contact",
+            "accuracy.bridge.gravity",
+        ] {
             assert!(text.contains(&format!("`{key}`")), "{key}: {text}");
         }
     }

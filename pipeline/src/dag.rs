@@ -41,6 +41,7 @@ enum Done {
         id: String,
         inputs: KeyInputs,
         entry: Entry,
+        t0: Instant,
     },
 }
 
@@ -551,6 +552,36 @@ impl<C: Sync> Dag<C> {
                 warnings: vec![],
             });
         };
+        // A stage whose entry is in the cache, found at once or stored by another process while
+        // this one waited for its lock: recorded as this profile's, shown, and counted cached.
+        let reuse = |results: &mut BTreeMap<String, std::result::Result<Entry, String>>,
+                     report: &mut RunReport,
+                     id: String,
+                     inputs: &KeyInputs,
+                     entry: Entry,
+                     t0: Instant,
+                     label: String| {
+            let shown = cache
+                .record_last(opts.profile, inputs)
+                .and_then(|_| match opts.out_dir {
+                    Some(out) => materialise(cache, out, &entry),
+                    None => Ok(()),
+                });
+            if let Err(e) = shown {
+                // An object deleted after the entry was checked: this stage fails, the others
+                // go on.
+                fail(results, report, id, format!("{e:#}"), t0);
+                return;
+            }
+            say(format!("{:>10}  {:<24} ({label})", "cached", id));
+            results.insert(id.clone(), Ok(entry));
+            report.events.push(StageEvent {
+                stage: id,
+                outcome: Outcome::Cached,
+                elapsed_s: t0.elapsed().as_secs_f64(),
+                warnings: vec![],
+            });
+        };
         let mut pending: Vec<String> = order.clone();
         let mut running = 0usize;
         let (tx, rx) = mpsc::channel::<Done>();
@@ -620,29 +651,8 @@ impl<C: Sync> Dag<C> {
                     if !forced.contains(&id) {
                         match cache.load_entry(&inputs) {
                             EntryState::Valid(entry) => {
-                                let shown = cache.record_last(opts.profile, &inputs).and_then(
-                                    |_| match opts.out_dir {
-                                        Some(out) => materialise(cache, out, &entry),
-                                        None => Ok(()),
-                                    },
-                                );
-                                if let Err(e) = shown {
-                                    // An object deleted after the entry was checked: this stage
-                                    // fails, the others go on.
-                                    fail(&mut results, &mut report, id, format!("{e:#}"), t0);
-                                    continue;
-                                }
-                                say(format!(
-                                    "{:>10}  {:<24} ({:.2} s when it ran)",
-                                    "cached", id, entry.elapsed_s
-                                ));
-                                results.insert(id.clone(), Ok(entry));
-                                report.events.push(StageEvent {
-                                    stage: id,
-                                    outcome: Outcome::Cached,
-                                    elapsed_s: t0.elapsed().as_secs_f64(),
-                                    warnings: vec![],
-                                });
+                                let label = format!("{:.2} s when it ran", entry.elapsed_s);
+                                reuse(&mut results, &mut report, id, &inputs, entry, t0, label);
                                 continue;
                             }
                             EntryState::Corrupt(why) => {
@@ -713,7 +723,13 @@ impl<C: Sync> Dag<C> {
                             Err(e) => {
                                 progress.finish();
                                 let _ = tx.send(Done::Ran {
-                                    id, inputs, out: Err(e), elapsed: 0.0, rebuilt, warnings: vec![], lock: None,
+                                    id,
+                                    inputs,
+                                    out: Err(e),
+                                    elapsed: 0.0,
+                                    rebuilt,
+                                    warnings: vec![],
+                                    lock: None,
                                 });
                                 return;
                             }
@@ -721,7 +737,12 @@ impl<C: Sync> Dag<C> {
                         if recheck {
                             if let EntryState::Valid(entry) = cache.load_entry(&inputs) {
                                 progress.finish();
-                                let _ = tx.send(Done::CachedMeanwhile { id, inputs, entry });
+                                let _ = tx.send(Done::CachedMeanwhile {
+                                    id,
+                                    inputs,
+                                    entry,
+                                    t0,
+                                });
                                 return;
                             }
                         }
@@ -761,7 +782,13 @@ impl<C: Sync> Dag<C> {
                         let elapsed = t0.elapsed().as_secs_f64() + progress.prior_wall_s();
                         let warnings = progress.take_warnings();
                         let _ = tx.send(Done::Ran {
-                            id, inputs, out, elapsed, rebuilt, warnings, lock: Some(lock),
+                            id,
+                            inputs,
+                            out,
+                            elapsed,
+                            rebuilt,
+                            warnings,
+                            lock: Some(lock),
                         });
                     });
                 }
@@ -775,32 +802,26 @@ impl<C: Sync> Dag<C> {
                 let done = rx.recv().expect("workers hold a sender");
                 running -= 1;
                 let (id, inputs, out, elapsed, rebuilt, warnings, _lock) = match done {
-                    Done::Ran { id, inputs, out, elapsed, rebuilt, warnings, lock } => {
-                        (id, inputs, out, elapsed, rebuilt, warnings, lock)
-                    }
-                    Done::CachedMeanwhile { id, inputs, entry } => {
-                        let shown = cache.record_last(opts.profile, &inputs).and_then(|_| match opts.out_dir {
-                            Some(out) => materialise(cache, out, &entry),
-                            None => Ok(()),
-                        });
-                        if let Err(e) = shown {
-                            let msg = format!("{e:#}");
-                            say(format!("{:>10}  {:<24} {msg}", "FAILED", id));
-                            results.insert(id.clone(), Err(msg.clone()));
-                            report.events.push(StageEvent { stage: id, outcome: Outcome::Failed(msg), elapsed_s: 0.0, warnings: vec![] });
-                            continue;
-                        }
-                        say(format!(
-                            "{:>10}  {:<24} (another process computed it meanwhile, {:.2} s)",
-                            "cached", id, entry.elapsed_s
-                        ));
-                        results.insert(id.clone(), Ok(entry));
-                        report.events.push(StageEvent {
-                            stage: id,
-                            outcome: Outcome::Cached,
-                            elapsed_s: 0.0,
-                            warnings: vec![],
-                        });
+                    Done::Ran {
+                        id,
+                        inputs,
+                        out,
+                        elapsed,
+                        rebuilt,
+                        warnings,
+                        lock,
+                    } => (id, inputs, out, elapsed, rebuilt, warnings, lock),
+                    Done::CachedMeanwhile {
+                        id,
+                        inputs,
+                        entry,
+                        t0,
+                    } => {
+                        let label = format!(
+                            "another process computed it meanwhile, {:.2} s",
+                            entry.elapsed_s
+                        );
+                        reuse(&mut results, &mut report, id, &inputs, entry, t0, label);
                         continue;
                     }
                 };

@@ -300,7 +300,11 @@ fn real_main() -> Result<ExitCode> {
             cache.record_last_profile(&profile)?;
             if executor == "slurm" {
                 let abs = |p: &Path| -> Result<PathBuf> {
-                    Ok(if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir()?.join(p) })
+                    Ok(if p.is_absolute() {
+                        p.to_path_buf()
+                    } else {
+                        std::env::current_dir()?.join(p)
+                    })
                 };
                 let o = rubble_pipeline::slurm::SlurmOptions {
                     partition,
@@ -314,12 +318,16 @@ fn real_main() -> Result<ExitCode> {
                     profile: profile.clone(),
                     checkpoint_every_s: checkpoint_every,
                 };
-                let r = rubble_pipeline::slurm::submit(&dag, &config, &cache, &resolver, &targets, &o)?;
+                let r =
+                    rubble_pipeline::slurm::submit(&dag, &config, &cache, &resolver, &targets, &o)?;
                 for (s, j) in &r.submitted {
                     eprintln!("{:>10}  {:<24} job {j}", "submitted", s);
                 }
                 for (s, j) in &r.still_queued {
-                    eprintln!("{:>10}  {:<24} job {j} (still queued or running)", "waiting", s);
+                    eprintln!(
+                        "{:>10}  {:<24} job {j} (still queued or running)",
+                        "waiting", s
+                    );
                 }
                 eprintln!(
                     "{} submitted, {} still queued, {} cached; `rubble status --profile {profile}` follows them, `rubble cancel --profile {profile}` stops them",
@@ -478,13 +486,18 @@ fn real_main() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Status { stages: targets, profile } => {
+        Command::Status {
+            stages: targets,
+            profile,
+        } => {
             let cache = Cache::open(&cache_dir)?;
             let (profile, why) = chosen_profile(profile, &cache);
             let config = Config::load(&root, &profile)?;
             let dag = stages::paper_dag(&config)?;
             let resolver = ManifestResolver::new(&config)?;
-            let rows = rubble_pipeline::slurm::status(&dag, &config, &cache, &resolver, &profile, &targets)?;
+            let rows = rubble_pipeline::slurm::status(
+                &dag, &config, &cache, &resolver, &profile, &targets,
+            )?;
             println!("profile `{profile}` ({why})");
             let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
             for r in &rows {
@@ -493,8 +506,15 @@ fn real_main() -> Result<ExitCode> {
                     "{:<36} {:<14} {}{}",
                     r.stage,
                     r.state,
-                    r.job_id.as_deref().map(|j| format!("job {j}")).unwrap_or_default(),
-                    r.log.as_ref().filter(|_| r.state == "failed").map(|l| format!("  log {}", l.display())).unwrap_or_default()
+                    r.job_id
+                        .as_deref()
+                        .map(|j| format!("job {j}"))
+                        .unwrap_or_default(),
+                    r.log
+                        .as_ref()
+                        .filter(|_| r.state == "failed")
+                        .map(|l| format!("  log {}", l.display()))
+                        .unwrap_or_default()
                 );
             }
             let summary: Vec<String> = counts.iter().map(|(s, n)| format!("{n} {s}")).collect();
@@ -505,7 +525,15 @@ fn real_main() -> Result<ExitCode> {
             let cache = Cache::open(&cache_dir)?;
             let (profile, _) = chosen_profile(profile, &cache);
             let ids = rubble_pipeline::slurm::cancel(&cache, &profile)?;
-            eprintln!("cancelled {} job(s) of profile `{profile}`{}", ids.len(), if ids.is_empty() { String::new() } else { format!(": {}", ids.join(" ")) });
+            eprintln!(
+                "cancelled {} job(s) of profile `{profile}`{}",
+                ids.len(),
+                if ids.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", ids.join(" "))
+                }
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Scene { .. } => unreachable!("scene commands return before the root is sought"),
@@ -745,8 +773,14 @@ fn plan(
 ) -> Result<()> {
     use rubble_pipeline::plan::{critical_path, estimates, predicted_wall_s, Estimate, PlanStage};
     let est = estimates(cache, profile, status);
-    let recorded = est.values().filter(|e| matches!(e, Estimate::Recorded(_))).count();
-    let borrowed = est.values().filter(|e| matches!(e, Estimate::Borrowed(_))).count();
+    let recorded = est
+        .values()
+        .filter(|e| matches!(e, Estimate::Recorded(_)))
+        .count();
+    let borrowed = est
+        .values()
+        .filter(|e| matches!(e, Estimate::Borrowed(_)))
+        .count();
     let unknown: Vec<String> = est
         .iter()
         .filter(|(_, e)| matches!(e, Estimate::Unknown))
@@ -762,12 +796,27 @@ fn plan(
             .map(|d| d.to_string())
             .collect();
         let cost = est[id].seconds().unwrap_or(0.0);
-        let remaining = if matches!(fresh, Freshness::Fresh { .. }) { 0.0 } else { cost };
-        all.push(PlanStage { id: id.clone(), deps: deps.clone(), cost_s: cost });
-        todo.push(PlanStage { id: id.clone(), deps, cost_s: remaining });
+        let remaining = if matches!(fresh, Freshness::Fresh { .. }) {
+            0.0
+        } else {
+            cost
+        };
+        all.push(PlanStage {
+            id: id.clone(),
+            deps: deps.clone(),
+            cost_s: cost,
+        });
+        todo.push(PlanStage {
+            id: id.clone(),
+            deps,
+            cost_s: remaining,
+        });
     }
     let h = |s: f64| s / 3600.0;
-    let n_todo = status.iter().filter(|(_, f)| !matches!(f, Freshness::Fresh { .. })).count();
+    let n_todo = status
+        .iter()
+        .filter(|(_, f)| !matches!(f, Freshness::Fresh { .. }))
+        .count();
     println!(
         "{} stages, {} to run; {} costed from this cache's records, {} from the mean of their other seeds, {} without any estimate (counted as 0)",
         status.len(),
@@ -784,26 +833,42 @@ fn plan(
         }
         let kinds: Vec<String> = kinds
             .iter()
-            .map(|(k, n)| if *n > 1 { format!("{k}.* ×{n}") } else { k.to_string() })
+            .map(|(k, n)| {
+                if *n > 1 {
+                    format!("{k}.* ×{n}")
+                } else {
+                    k.to_string()
+                }
+            })
             .collect();
         println!(
             "  without an estimate (so the totals below are lower bounds): {}",
             kinds.join(", ")
         );
     }
-    for (what, stages) in [("the whole DAG, from scratch", &all), ("what remains", &todo)] {
+    for (what, stages) in [
+        ("the whole DAG, from scratch", &all),
+        ("what remains", &todo),
+    ] {
         let work: f64 = stages.iter().map(|s| s.cost_s).sum();
         let (path, len) = critical_path(stages);
-        let path: Vec<&String> = path.iter().filter(|id| {
-            stages.iter().any(|s| &s.id == *id && s.cost_s > 0.0)
-        }).collect();
+        let path: Vec<&String> = path
+            .iter()
+            .filter(|id| stages.iter().any(|s| &s.id == *id && s.cost_s > 0.0))
+            .collect();
         println!("\n{what}: {:.2} core-hours of work", h(work));
         println!(
             "  critical path {:.2} h: {}",
             h(len),
-            path.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(" → ")
+            path.iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(" → ")
         );
-        println!("  {:>6} {:>6} {:>7} {:>12}", "nodes", "cores", "slots", "wall time");
+        println!(
+            "  {:>6} {:>6} {:>7} {:>12}",
+            "nodes", "cores", "slots", "wall time"
+        );
         for &k in nodes {
             let slots = k * cores;
             println!(

@@ -32,7 +32,11 @@ impl Estimate {
 
 /// Every stage of `status` (from `Dag::explain`) with its estimate. Reads the cache: the one
 /// part of this module that is not pure.
-pub fn estimates(cache: &Cache, profile: &str, status: &[(String, Freshness)]) -> BTreeMap<String, Estimate> {
+pub fn estimates(
+    cache: &Cache,
+    profile: &str,
+    status: &[(String, Freshness)],
+) -> BTreeMap<String, Estimate> {
     let mut recorded = BTreeMap::new();
     for (id, fresh) in status {
         let t = match fresh {
@@ -183,9 +187,9 @@ pub fn predicted_wall_s(stages: &[PlanStage], slots: usize) -> f64 {
 pub fn seed_family(id: &str) -> String {
     id.split('.')
         .map(|part| {
-            let digits = part.strip_prefix('s').filter(|d| {
-                !d.is_empty() && d.chars().all(|c| c.is_ascii_digit())
-            });
+            let digits = part
+                .strip_prefix('s')
+                .filter(|d| !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()));
             if digits.is_some() {
                 "s*".to_string()
             } else {
@@ -232,9 +236,15 @@ mod tests {
 
     #[test]
     fn the_seed_family_replaces_only_the_seed() {
-        assert_eq!(seed_family("settle.L1_2-3.cs1.s2.kn2"), "settle.L1_2-3.cs1.s*.kn2");
+        assert_eq!(
+            seed_family("settle.L1_2-3.cs1.s2.kn2"),
+            "settle.L1_2-3.cs1.s*.kn2"
+        );
         assert_eq!(seed_family("spinup.B0.01.s3"), "spinup.B0.01.s*");
-        assert_eq!(seed_family("pond_pull.R0.6.s1.tau2"), "pond_pull.R0.6.s*.tau2");
+        assert_eq!(
+            seed_family("pond_pull.R0.6.s1.tau2"),
+            "pond_pull.R0.6.s*.tau2"
+        );
         assert_eq!(seed_family("strength"), "strength");
         assert_eq!(seed_family("size_distribution"), "size_distribution");
     }

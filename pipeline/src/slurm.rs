@@ -61,7 +61,8 @@ fn table_path(cache: &Cache, profile: &str) -> PathBuf {
 pub fn load_table(cache: &Cache, profile: &str) -> Result<JobTable> {
     let p = table_path(cache, profile);
     match std::fs::read(&p) {
-        Ok(b) => serde_json::from_slice(&b).with_context(|| format!("{} is not a job table", p.display())),
+        Ok(b) => serde_json::from_slice(&b)
+            .with_context(|| format!("{} is not a job table", p.display())),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(JobTable::default()),
         Err(e) => Err(e).with_context(|| format!("reading {}", p.display())),
     }
@@ -101,7 +102,13 @@ pub fn time_limit_min(estimate: Estimate, default_min: u64) -> u64 {
 }
 
 /// `sbatch` arguments of one stage's job (without the command).
-pub fn sbatch_args(o: &SlurmOptions, stage: &str, deps: &[String], time_min: u64, log: &Path) -> Vec<String> {
+pub fn sbatch_args(
+    o: &SlurmOptions,
+    stage: &str,
+    deps: &[String],
+    time_min: u64,
+    log: &Path,
+) -> Vec<String> {
     let mut a = vec![
         "--parsable".to_string(),
         format!("--job-name=rubble:{}:{stage}", o.profile),
@@ -138,7 +145,9 @@ pub fn job_command(o: &SlurmOptions, stage: &str) -> String {
 }
 
 fn shell_quote(s: &str) -> String {
-    if s.chars().all(|c| c.is_ascii_alphanumeric() || "-_./:=+,".contains(c)) {
+    if s.chars()
+        .all(|c| c.is_ascii_alphanumeric() || "-_./:=+,".contains(c))
+    {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))
@@ -182,7 +191,17 @@ pub fn submit<C: Sync>(
         }
         if let Some(j) = table.jobs.get(id) {
             if let Some(state) = queued.get(&j.job_id) {
-                if ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "REQUEUED", "RESIZING", "SUSPENDED"].contains(&state.as_str()) {
+                if [
+                    "PENDING",
+                    "RUNNING",
+                    "CONFIGURING",
+                    "COMPLETING",
+                    "REQUEUED",
+                    "RESIZING",
+                    "SUSPENDED",
+                ]
+                .contains(&state.as_str())
+                {
                     job_of.insert(id.clone(), j.job_id.clone());
                     r.still_queued.push((id.clone(), j.job_id.clone()));
                     continue;
@@ -196,7 +215,10 @@ pub fn submit<C: Sync>(
             .chain(stage.optional_deps.iter())
             .filter_map(|d| job_of.get(d).cloned())
             .collect();
-        let time = time_limit_min(est.get(id).copied().unwrap_or(Estimate::Unknown), o.default_time_min);
+        let time = time_limit_min(
+            est.get(id).copied().unwrap_or(Estimate::Unknown),
+            o.default_time_min,
+        );
         let log = logs.join(format!("{id}.log"));
         let mut args = sbatch_args(o, id, &deps, time, &log);
         args.push(format!("--wrap={}", job_command(o, id)));
@@ -224,7 +246,12 @@ pub fn submit<C: Sync>(
         job_of.insert(id.clone(), job_id.clone());
         table.jobs.insert(
             id.clone(),
-            Job { stage: id.clone(), job_id: job_id.clone(), log, time_limit_min: time },
+            Job {
+                stage: id.clone(),
+                job_id: job_id.clone(),
+                log,
+                time_limit_min: time,
+            },
         );
         r.submitted.push((id.clone(), job_id));
     }
@@ -288,7 +315,10 @@ pub fn cancel(cache: &Cache, profile: &str) -> Result<Vec<String>> {
             .output()
             .context("running scancel")?;
         if !out.status.success() {
-            bail!("scancel failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+            bail!(
+                "scancel failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
         }
     }
     Ok(queued)
@@ -316,18 +346,35 @@ mod tests {
     #[test]
     fn a_jobs_arguments_carry_its_dependencies_limits_and_command() {
         let o = opts();
-        let a = sbatch_args(&o, "pull.L1_2-3.cs1.s1", &["11".into(), "12".into()], 70, Path::new("/l/x.log"));
-        assert!(a.contains(&"--dependency=afterok:11:12".to_string()), "{a:?}");
+        let a = sbatch_args(
+            &o,
+            "pull.L1_2-3.cs1.s1",
+            &["11".into(), "12".into()],
+            70,
+            Path::new("/l/x.log"),
+        );
+        assert!(
+            a.contains(&"--dependency=afterok:11:12".to_string()),
+            "{a:?}"
+        );
         assert!(a.contains(&"--kill-on-invalid-dep=yes".to_string()));
         assert!(a.contains(&"--cpus-per-task=2".to_string()));
         assert!(a.contains(&"--time=70".to_string()));
         assert!(a.contains(&"--partition=debug".to_string()));
         assert!(a.contains(&"--account=geo".to_string()));
         assert!(a.contains(&"--job-name=rubble:paper:pull.L1_2-3.cs1.s1".to_string()));
-        assert!(!sbatch_args(&o, "table1", &[], 10, Path::new("l")).iter().any(|x| x.starts_with("--dependency")));
+        assert!(!sbatch_args(&o, "table1", &[], 10, Path::new("l"))
+            .iter()
+            .any(|x| x.starts_with("--dependency")));
         let c = job_command(&o, "pull.L1_2-3.cs1.s1");
-        assert!(c.starts_with("'/opt/rubble bin/rubble' --root /repo run --cache-dir /shared/cache"), "{c}");
-        assert!(c.ends_with("--jobs 1 --threads 2 --checkpoint-every 600 pull.L1_2-3.cs1.s1"), "{c}");
+        assert!(
+            c.starts_with("'/opt/rubble bin/rubble' --root /repo run --cache-dir /shared/cache"),
+            "{c}"
+        );
+        assert!(
+            c.ends_with("--jobs 1 --threads 2 --checkpoint-every 600 pull.L1_2-3.cs1.s1"),
+            "{c}"
+        );
     }
 
     #[test]

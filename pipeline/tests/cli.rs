@@ -416,13 +416,24 @@ fn plan_costs_the_recorded_stages_and_predicts_the_wall_time() {
     );
     let o = rubble(
         root.path(),
-        &["plan", "--profile", "quick", "--nodes", "1,64", "--cores", "2"],
+        &[
+            "plan",
+            "--profile",
+            "quick",
+            "--nodes",
+            "1,64",
+            "--cores",
+            "2",
+        ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("0 to run"), "{out}");
     assert!(out.contains("what remains: 0.00 core-hours"), "{out}");
-    assert!(out.contains("critical path") && out.contains("report"), "{out}");
+    assert!(
+        out.contains("critical path") && out.contains("report"),
+        "{out}"
+    );
     assert!(out.contains("0 without any estimate"), "{out}");
     let o = rubble(root.path(), &["plan", "--profile", "quick", "--cores", "0"]);
     assert!(!o.status.success());
@@ -574,8 +585,14 @@ fn concurrent_runs_share_the_cache_and_wait_only_for_clean() {
         .expect("the run printed nothing");
     assert!(first.contains("waiting for `rubble clean`"), "{first}");
     std::thread::sleep(std::time::Duration::from_millis(300));
-    assert!(child.try_wait().unwrap().is_none(), "the run went on under an exclusive lock");
-    assert!(!cache.join("entries").join("table1").exists(), "a stage ran under an exclusive lock");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run went on under an exclusive lock"
+    );
+    assert!(
+        !cache.join("entries").join("table1").exists(),
+        "a stage ran under an exclusive lock"
+    );
     lock.unlock().unwrap();
     let status = child.wait().unwrap();
     reader.join().unwrap();
@@ -606,9 +623,16 @@ fn concurrent_runs_share_the_cache_and_wait_only_for_clean() {
     assert!(b.status.success(), "{}", stderr(&b));
     for stage in std::fs::read_dir(cache.join("entries")).unwrap() {
         let stage = stage.unwrap();
-        let n = std::fs::read_dir(stage.path()).unwrap().filter(|e| {
-            e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".json")
-        }).count();
+        let n = std::fs::read_dir(stage.path())
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .ends_with(".json")
+            })
+            .count();
         assert_eq!(n, 1, "{:?} has {n} entries", stage.file_name());
     }
     let o = rubble(root.path(), &["run", "--profile", "quick", "report"]);
@@ -623,7 +647,11 @@ fn a_stage_in_progress_blocks_only_the_same_stage() {
     let root = scratch(true);
     let p = root.path().join("configs/profiles/quick.toml");
     let text = std::fs::read_to_string(&p).unwrap();
-    std::fs::write(&p, text.replacen("\nenabled = false\n", "\nenabled = true\n", 1)).unwrap();
+    std::fs::write(
+        &p,
+        text.replacen("\nenabled = false\n", "\nenabled = true\n", 1),
+    )
+    .unwrap();
     let cache = root.path().join(".rubble-cache");
     let settle = "settle.L1_2-3.cs1.s1";
     let spawn = |stage: &str| {
@@ -649,7 +677,10 @@ fn a_stage_in_progress_blocks_only_the_same_stage() {
         "the settle ended before the other stage: this test needs a settle longer than a table"
     );
     let second = spawn(settle);
-    let (a, b) = (first.wait_with_output().unwrap(), second.wait_with_output().unwrap());
+    let (a, b) = (
+        first.wait_with_output().unwrap(),
+        second.wait_with_output().unwrap(),
+    );
     assert!(a.status.success(), "{}", stderr(&a));
     assert!(b.status.success(), "{}", stderr(&b));
     let b_err = stderr(&b);
@@ -657,7 +688,9 @@ fn a_stage_in_progress_blocks_only_the_same_stage() {
         b_err.contains("another process computed it meanwhile") || b_err.contains("cached  settle"),
         "the second run computed the settle again: {b_err}"
     );
-    let entries = std::fs::read_dir(cache.join("entries").join(settle)).unwrap().count();
+    let entries = std::fs::read_dir(cache.join("entries").join(settle))
+        .unwrap()
+        .count();
     assert_eq!(entries, 1);
 }
 
@@ -852,13 +885,18 @@ fn a_scene_runs_outside_a_checkout_and_logs_progress() {
 /// Whether a Slurm controller answers (`.ci/slurm.sh start`, which `make test` runs, starts one).
 /// In CI it must: there the test fails instead of being skipped.
 fn slurm_up() -> bool {
-    let up = Command::new("sinfo").arg("-h").output().is_ok_and(|o| o.status.success());
+    let up = Command::new("sinfo")
+        .arg("-h")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !up {
         assert!(
             std::env::var("CI").is_err(),
             "CI=true but no Slurm controller answers `sinfo`: `.ci/slurm.sh start` (run by `make test`) should have started one"
         );
-        eprintln!("skipped: no Slurm here (`make test` starts one as root on Debian: .ci/slurm.sh)");
+        eprintln!(
+            "skipped: no Slurm here (`make test` starts one as root on Debian: .ci/slurm.sh)"
+        );
     }
     up
 }
@@ -879,7 +917,10 @@ fn wait_for_jobs(root: &Path, targets: &[&str]) -> String {
         if !busy {
             return text;
         }
-        assert!(t0.elapsed().as_secs() < 600, "jobs still queued after 10 min:\n{text}");
+        assert!(
+            t0.elapsed().as_secs() < 600,
+            "jobs still queued after 10 min:\n{text}"
+        );
         std::thread::sleep(std::time::Duration::from_millis(500));
     }
 }
@@ -894,7 +935,12 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
     if !slurm_up() {
         return;
     }
-    let targets = ["table1", "fig_size_distribution", "pull.L1_2-3.cs1.s2", "spinup.B0.s1"];
+    let targets = [
+        "table1",
+        "fig_size_distribution",
+        "pull.L1_2-3.cs1.s2",
+        "spinup.B0.s1",
+    ];
     let setup = |root: &Path| {
         let p = root.join("configs/profiles/quick.toml");
         let text = std::fs::read_to_string(&p).unwrap();
@@ -918,7 +964,17 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
 
     let root = scratch(true);
     setup(root.path());
-    let mut slurm = vec!["run", "--profile", "quick", "--executor", "slurm", "--threads", "1", "--jobs", "1"];
+    let mut slurm = vec![
+        "run",
+        "--profile",
+        "quick",
+        "--executor",
+        "slurm",
+        "--threads",
+        "1",
+        "--jobs",
+        "1",
+    ];
     slurm.extend(targets);
     let o = rubble(root.path(), &slurm);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -929,16 +985,36 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
     assert_eq!(got.len(), want.len(), "{status}");
     for ((gp, gb), (wp, wb)) in got.iter().zip(&want) {
         assert_eq!(gp, wp);
-        assert!(gb == wb, "{} differs between Slurm and in-process", gp.display());
+        assert!(
+            gb == wb,
+            "{} differs between Slurm and in-process",
+            gp.display()
+        );
     }
     // Everything is cached: nothing is submitted.
     let o = rubble(root.path(), &slurm);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("0 submitted, 0 still queued"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("0 submitted, 0 still queued"),
+        "{}",
+        stderr(&o)
+    );
 
     // A settle killed mid-run resumes when resubmitted.
     let settle = "settle.L1_2-3.cs1.s1";
-    let mut one = vec!["run", "--profile", "quick", "--executor", "slurm", "--threads", "1", "--jobs", "1", "--checkpoint-every", "1"];
+    let mut one = vec![
+        "run",
+        "--profile",
+        "quick",
+        "--executor",
+        "slurm",
+        "--threads",
+        "1",
+        "--jobs",
+        "1",
+        "--checkpoint-every",
+        "1",
+    ];
     one.push(settle);
     let o = rubble(root.path(), &one);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -953,18 +1029,32 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("cancelled 1 job"), "{}", stderr(&o));
     let status = wait_for_jobs(root.path(), &[settle]);
-    assert!(status.contains("failed"), "the cancelled settle should show as failed: {status}");
+    assert!(
+        status.contains("failed"),
+        "the cancelled settle should show as failed: {status}"
+    );
     let o = rubble(root.path(), &one);
     assert!(stderr(&o).contains("1 submitted"), "{}", stderr(&o));
     let status = wait_for_jobs(root.path(), &[settle]);
-    assert!(status.lines().any(|l| l.starts_with(settle) && l.contains("done")), "{status}");
+    assert!(
+        status
+            .lines()
+            .any(|l| l.starts_with(settle) && l.contains("done")),
+        "{status}"
+    );
     let log = std::fs::read_to_string(
-        root.path().join(".rubble-cache/slurm/logs/quick").join(format!("{settle}.log")),
+        root.path()
+            .join(".rubble-cache/slurm/logs/quick")
+            .join(format!("{settle}.log")),
     )
     .unwrap();
     assert!(log.contains("resuming from the checkpoint"), "{log}");
     let o = rubble(reference.path(), &["run", "--profile", "quick", settle]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let state = |r: &Path| std::fs::read(r.join("out/quick").join(settle).join("state.json")).unwrap();
-    assert!(state(root.path()) == state(reference.path()), "the resumed settle differs");
+    let state =
+        |r: &Path| std::fs::read(r.join("out/quick").join(settle).join("state.json")).unwrap();
+    assert!(
+        state(root.path()) == state(reference.path()),
+        "the resumed settle differs"
+    );
 }

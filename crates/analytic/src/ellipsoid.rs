@@ -171,7 +171,11 @@ mod tests {
             assert_eq!(exact.to_bits(), same.to_bits());
             for tol in [1e-2, 1e-4, 1e-8, 1e-12] {
                 let v = carlson_rd_with_tolerance(x, y, z, tol).unwrap();
-                assert!(rel(v, exact) <= tol, "R_D({x},{y},{z}) at r = {tol}: {}", rel(v, exact));
+                assert!(
+                    rel(v, exact) <= tol,
+                    "R_D({x},{y},{z}) at r = {tol}: {}",
+                    rel(v, exact)
+                );
             }
         }
         assert!(carlson_rd_with_tolerance(1.0, 1.0, 1.0, 0.0).is_err());

@@ -62,7 +62,10 @@ pub(crate) fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 pub mod quadrature {
     /// Composite Simpson rule with `n` (even, ≥ 2) intervals.
     pub fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
-        assert!(n >= 2 && n.is_multiple_of(2), "Simpson needs an even n ≥ 2, got {n}");
+        assert!(
+            n >= 2 && n.is_multiple_of(2),
+            "Simpson needs an even n ≥ 2, got {n}"
+        );
         let h = (b - a) / n as f64;
         let mut s = f(a) + f(b);
         for i in 1..n {

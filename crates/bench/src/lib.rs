@@ -8,6 +8,7 @@
 //! (`tests/lammps_crosscheck.rs`): [`model_a_law`], [`bodies_from_lammps`], [`bridge_walls`],
 //! [`central_pull`].
 
+use glam::DVec3;
 use rubble_dem::bodies::{Bodies, Constraint};
 use rubble_dem::contact::{
     Adhesion, CohesionModel, ContactLaw, FrictionCap, LinearHistory, NoCohesion,
@@ -20,7 +21,6 @@ use rubble_dem::neighbor::PeriodicBox;
 use rubble_dem::sim::{BodyTerms, Simulation};
 use rubble_dem::terms::CentralHarmonic;
 use rubble_dem::walls::{Wall, WallShape};
-use glam::DVec3;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -311,7 +311,11 @@ pub fn spread_pct(v: &[f64]) -> String {
     if v.len() < 2 {
         return "-".into();
     }
-    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     format!("±{:.0}%", 50.0 * (hi - lo) / median(v))
 }
 
@@ -406,7 +410,11 @@ impl fmt::Display for BenchReport {
                 spread_pct(&r.engine_rates),
                 r.engine_pairs_per_s.map(sci).unwrap_or_else(|| "-".into()),
                 r.coordination,
-                if r.lammps_rates.is_empty() { "-".into() } else { sci(median(&r.lammps_rates)) },
+                if r.lammps_rates.is_empty() {
+                    "-".into()
+                } else {
+                    sci(median(&r.lammps_rates))
+                },
                 spread_pct(&r.lammps_rates),
                 r.ratio()
                     .map(|x| format!("{x:.2}"))
@@ -444,10 +452,12 @@ impl fmt::Display for BenchReport {
             for c in costed {
                 let cells: Vec<String> = threads
                     .iter()
-                    .map(|&t| match (per_step(c, t), per_step(BenchCase::Settled, t)) {
-                        (Some(a), Some(b)) => format!("{t} thr: {:.2}x", a / b),
-                        _ => format!("{t} thr: -"),
-                    })
+                    .map(
+                        |&t| match (per_step(c, t), per_step(BenchCase::Settled, t)) {
+                            (Some(a), Some(b)) => format!("{t} thr: {:.2}x", a / b),
+                            _ => format!("{t} thr: -"),
+                        },
+                    )
                     .collect();
                 writeln!(f, "  {:<16} {}", c.name(), cells.join("   "))?;
             }
@@ -573,7 +583,10 @@ fn coordination<C: CohesionModel>(sim: &Simulation<LinearHistory, C>) -> f64 {
 }
 
 /// Runs `steps` timed steps; wall seconds and the coordination at the end.
-fn timed<C: CohesionModel>(mut sim: Simulation<LinearHistory, C>, steps: u64) -> Result<(f64, f64)> {
+fn timed<C: CohesionModel>(
+    mut sim: Simulation<LinearHistory, C>,
+    steps: u64,
+) -> Result<(f64, f64)> {
     let t0 = Instant::now();
     sim.run(steps)?;
     Ok((t0.elapsed().as_secs_f64(), coordination(&sim)))
@@ -693,7 +706,10 @@ pub fn run_bench(
         for &t in &opts.threads {
             let (mut secs, mut peer_runs, mut last) = (Vec::new(), Vec::new(), None);
             for k in 1..=reps {
-                tell(format!("settling, {}, run {k} of {reps}", who(t)), &mut done);
+                tell(
+                    format!("settling, {}, run {k} of {reps}", who(t)),
+                    &mut done,
+                );
                 let (s, z, bodies) = pool(t)?.install(|| -> Result<(f64, f64, Bodies)> {
                     let mut sim = bench_simulation(&lattice, None)?;
                     let t0 = Instant::now();
@@ -702,13 +718,25 @@ pub fn run_bench(
                 })?;
                 secs.push(s);
                 if peer.is_some() {
-                    tell(format!("lammps settling, {t} ranks, run {k} of {reps}"), &mut done);
+                    tell(
+                        format!("lammps settling, {t} ranks, run {k} of {reps}"),
+                        &mut done,
+                    );
                     peer_runs.extend(peer_run(t, &SETTLING, opts.steps)?);
                 }
                 last = Some((z, bodies));
             }
             let (z, bodies) = last.expect("at least one run");
-            rows.push(row_of(BenchCase::Settling, t, opts.steps, n, &secs, None, z, peer_runs));
+            rows.push(row_of(
+                BenchCase::Settling,
+                t,
+                opts.steps,
+                n,
+                &secs,
+                None,
+                z,
+                peer_runs,
+            ));
             // Deterministic for any thread count: every run leaves the same pile.
             pile.get_or_insert_with(|| to_lammps_data(&bodies, &lattice));
         }
@@ -739,10 +767,16 @@ pub fn run_bench(
         for &t in &opts.threads {
             let (mut secs, mut peer_runs, mut z) = (Vec::new(), Vec::new(), 0.0);
             for k in 1..=reps {
-                tell(format!("{}, {}, run {k} of {reps}", case.name(), who(t)), &mut done);
+                tell(
+                    format!("{}, {}, run {k} of {reps}", case.name(), who(t)),
+                    &mut done,
+                );
                 let (s, zk) = pool(t)?.install(|| -> Result<(f64, f64)> {
                     if case == BenchCase::SettledCohesive {
-                        timed(bench_simulation_with(pile, None, model_a_cohesive_law())?, steps)
+                        timed(
+                            bench_simulation_with(pile, None, model_a_cohesive_law())?,
+                            steps,
+                        )
                     } else {
                         timed(bench_simulation(pile, case.gravity())?, steps)
                     }
@@ -755,7 +789,10 @@ pub fn run_bench(
                     _ => None,
                 };
                 if let (Some(_), Some((args, what))) = (&peer, peer_args) {
-                    tell(format!("lammps {what}, {t} ranks, run {k} of {reps}"), &mut done);
+                    tell(
+                        format!("lammps {what}, {t} ranks, run {k} of {reps}"),
+                        &mut done,
+                    );
                     peer_runs.extend(peer_run(t, args, steps)?);
                 }
             }
@@ -775,7 +812,10 @@ pub fn run_bench(
         for &t in &opts.threads {
             let (mut rates, mut peer_runs) = (Vec::new(), Vec::new());
             for k in 1..=reps {
-                tell(format!("gravity alone, {}, run {k} of {reps}", who(t)), &mut done);
+                tell(
+                    format!("gravity alone, {}, run {k} of {reps}", who(t)),
+                    &mut done,
+                );
                 let secs = pool(t)?.install(|| {
                     let mut acc = vec![DVec3::ZERO; n];
                     g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
@@ -787,7 +827,10 @@ pub fn run_bench(
                 });
                 rates.push(pairs(n) * opts.gravity_steps as f64 / secs);
                 if peer.is_some() {
-                    tell(format!("lammps N^2 gravity alone, {t} ranks, run {k} of {reps}"), &mut done);
+                    tell(
+                        format!("lammps N^2 gravity alone, {t} ranks, run {k} of {reps}"),
+                        &mut done,
+                    );
                     peer_runs.extend(peer_run(t, &GRAV_ONLY, opts.gravity_steps)?.map(|mut r| {
                         r.rate = pairs(n) * r.steps as f64 / r.loop_s;
                         r
@@ -1136,8 +1179,15 @@ mod tests {
         assert!(median(&[]).is_nan());
         assert_eq!(spread_pct(&[9.0, 10.0, 11.0]), "±10%");
         assert_eq!(spread_pct(&[10.0]), "-");
-        let run = |rate| PeerResult { loop_s: 1.0, steps: 1, rate };
-        assert_eq!(median_run(vec![run(5.0), run(1.0), run(3.0)]).unwrap().rate, 3.0);
+        let run = |rate| PeerResult {
+            loop_s: 1.0,
+            steps: 1,
+            rate,
+        };
+        assert_eq!(
+            median_run(vec![run(5.0), run(1.0), run(3.0)]).unwrap().rate,
+            3.0
+        );
         assert!(median_run(vec![]).is_none());
     }
 

@@ -23,9 +23,7 @@
 //! that LAMMPS `dampflag 0` (no tangential damping) or a 1e-6 relative change of μ would fail.
 
 use glam::DVec3;
-use rubble_bench::{
-    bodies_from_lammps, bridge_walls, central_pull, model_a_law, periodic_box,
-};
+use rubble_bench::{bodies_from_lammps, bridge_walls, central_pull, model_a_law, periodic_box};
 use rubble_dem::io::{read_lammps_data, LammpsData};
 use rubble_dem::*;
 use std::path::PathBuf;

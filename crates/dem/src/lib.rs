@@ -34,8 +34,8 @@ pub use gravity::{GravityMode, GravityTerm};
 pub use neighbor::{NeighborList, PeriodicBox};
 pub use pool::on_pool_worker;
 pub use sim::{
-    spin_kick, step, time_step_info, time_step_info_with_walls, BodyTerms, ContactCounts, Kernels, OverlapPolicy, SimState,
-    Simulation, TimeStepInfo, Workspace, World,
+    spin_kick, step, time_step_info, time_step_info_with_walls, BodyTerms, ContactCounts, Kernels,
+    OverlapPolicy, SimState, Simulation, TimeStepInfo, Workspace, World,
 };
 pub use terms::{CentralHarmonic, ExternalLoad, LocalDamping, Schedule, SpinUp, ViscousDamping};
 pub use walls::{Wall, WallMaterial, WallShape};

@@ -1449,7 +1449,8 @@ fn run_generic<T: TangentialModel, C: CohesionModel>(
         hi: v3(p.hi_m),
         periodic: p.axes,
     });
-    let info = time_step_info_with_walls(&bodies, &law, &scene.walls(), scene.time.steps_per_contact);
+    let info =
+        time_step_info_with_walls(&bodies, &law, &scene.walls(), scene.time.steps_per_contact);
     let dt = scene.time.dt_s.unwrap_or(info.dt_recommended_s);
     let skin = scene.time.skin_m.unwrap_or_else(|| {
         let mut r = bodies.radius.clone();

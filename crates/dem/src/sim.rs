@@ -1214,7 +1214,10 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
                         return Err(invalid(
                             "wall material",
                             v,
-                            &format!("walls[{k}].{name} must be finite and {}", if name == "kn_n_m" { "> 0" } else { ">= 0" }),
+                            &format!(
+                                "walls[{k}].{name} must be finite and {}",
+                                if name == "kn_n_m" { "> 0" } else { ">= 0" }
+                            ),
                         ));
                     }
                 }

@@ -94,7 +94,10 @@ impl Wall {
     /// The law this wall's contacts use: `law` itself, or `law` with the wall's coefficients
     /// (its cohesion slot unchanged). A copy of a few numbers: cheap enough per body and step.
     #[inline(always)]
-    pub fn law<T: TangentialModel, C: CohesionModel>(&self, law: &ContactLaw<T, C>) -> ContactLaw<T, C> {
+    pub fn law<T: TangentialModel, C: CohesionModel>(
+        &self,
+        law: &ContactLaw<T, C>,
+    ) -> ContactLaw<T, C> {
         match self.material {
             None => *law,
             Some(m) => ContactLaw {
@@ -102,7 +105,9 @@ impl Wall {
                     kn_n_m: m.kn_n_m,
                     gamma_n_per_s: m.gamma_n_per_s,
                 },
-                tangential: law.tangential.with_coefficients(m.kt_n_m, m.gamma_t_per_s, m.mu),
+                tangential: law
+                    .tangential
+                    .with_coefficients(m.kt_n_m, m.gamma_t_per_s, m.mu),
                 cohesion: law.cohesion,
             },
         }

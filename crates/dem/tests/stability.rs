@@ -313,7 +313,15 @@ fn hard_cases_give_the_same_bytes_on_one_and_two_threads() {
             let rho = (1.0 - z * z).sqrt();
             let phi = golden * k as f64;
             let dir = DVec3::new(rho * phi.cos(), rho * phi.sin(), z);
-            b.push_sphere(dir * (big + 3.0 * r), DVec3::ZERO, r, RHO, 0, 0, Constraint::Free);
+            b.push_sphere(
+                dir * (big + 3.0 * r),
+                DVec3::ZERO,
+                r,
+                RHO,
+                0,
+                0,
+                Constraint::Free,
+            );
         }
         let m = RHO * 4.0 / 3.0 * PI * r.powi(3);
         let kn = m * g / (1e-3 * r);
@@ -339,13 +347,20 @@ fn hard_cases_give_the_same_bytes_on_one_and_two_threads() {
             }
         }
         // They landed: most grains touch the boulder.
-        assert!(sim.contact_counts().compression > 300, "{:?}", sim.contact_counts());
+        assert!(
+            sim.contact_counts().compression > 300,
+            "{:?}",
+            sim.contact_counts()
+        );
         format!("{:?}", sim.save_state()) // Debug prints every f64 exactly (round-trip)
     };
     for (name, case) in [
         ("stiff packing", &stiff as &(dyn Fn() -> String + Sync)),
         ("1000:1 rain", &rain),
     ] {
-        assert!(on(1, case) == on(2, case), "{name}: the thread count changed bits");
+        assert!(
+            on(1, case) == on(2, case),
+            "{name}: the thread count changed bits"
+        );
     }
 }

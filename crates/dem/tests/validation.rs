@@ -928,23 +928,44 @@ fn a_wall_with_its_own_coefficients_uses_them() {
     let gz = 9.81;
     let build = |push_n: f64| {
         let mut b = Bodies::new();
-        b.push_sphere(DVec3::new(0.0, 0.0, r), DVec3::ZERO, r, RHO, 0, 0, Constraint::NoRotation);
+        b.push_sphere(
+            DVec3::new(0.0, 0.0, r),
+            DVec3::ZERO,
+            r,
+            RHO,
+            0,
+            0,
+            Constraint::NoRotation,
+        );
         let plane = Wall {
-            shape: WallShape::Plane { point: DVec3::ZERO, normal: DVec3::Z },
+            shape: WallShape::Plane {
+                point: DVec3::ZERO,
+                normal: DVec3::Z,
+            },
             cohesive: false,
             material: Some(wall_m),
         };
         let loads = vec![ExternalLoad {
             bodies: vec![0],
             directions: vec![DVec3::X],
-            schedule: Schedule::PiecewiseConstant { times_s: vec![1.0], values: vec![push_n] },
+            schedule: Schedule::PiecewiseConstant {
+                times_s: vec![1.0],
+                values: vec![push_n],
+            },
             t0_s: 0.0,
         }];
-        let terms = BodyTerms { uniform_g: Some(DVec3::new(0.0, 0.0, -gz)), loads, ..Default::default() };
+        let terms = BodyTerms {
+            uniform_g: Some(DVec3::new(0.0, 0.0, -gz)),
+            loads,
+            ..Default::default()
+        };
         let law = law_fric(kn, gn, mu);
         let expected = time_step_info_with_walls(&b, &law, &[plane], 50.0).dt_recommended_s;
         let pair_only = time_step_info(&b, &law, 50.0).dt_recommended_s;
-        assert!(expected < pair_only, "the stiffer wall sets the step: {expected} vs {pair_only}");
+        assert!(
+            expected < pair_only,
+            "the stiffer wall sets the step: {expected} vs {pair_only}"
+        );
         Simulation::new(b, law, vec![plane], terms, None, Some(expected), 1e-3).unwrap()
     };
     // At rest: the wall's spring carries the weight.
@@ -952,7 +973,10 @@ fn a_wall_with_its_own_coefficients_uses_them() {
     sim.run((1.0 / sim.dt_s) as u64).unwrap();
     let overlap = r - sim.bodies.pos[0].z;
     let want = m * gz / wall_m.kn_n_m;
-    assert!(((overlap - want) / want).abs() < 1e-3, "overlap {overlap}, m g / k_n(wall) {want}");
+    assert!(
+        ((overlap - want) / want).abs() < 1e-3,
+        "overlap {overlap}, m g / k_n(wall) {want}"
+    );
     // A push of 0.35 m g: above the wall's μ = 0.2, below the pair law's 0.5. It slides.
     let f = 0.35 * m * gz;
     let mut sim = build(f);
@@ -963,12 +987,38 @@ fn a_wall_with_its_own_coefficients_uses_them() {
     let (v2, t2) = (sim.bodies.vel[0].x, sim.time_s);
     let a = (v2 - v1) / (t2 - t1);
     let a_exact = (f - wall_m.mu * m * gz) / m;
-    assert!(((a - a_exact) / a_exact).abs() < 1e-3, "a = {a}, exact {a_exact}");
+    assert!(
+        ((a - a_exact) / a_exact).abs() < 1e-3,
+        "a = {a}, exact {a_exact}"
+    );
     // A wall friction a frictionless law cannot carry is refused.
     let mut b = Bodies::new();
-    b.push_sphere(DVec3::new(0.0, 0.0, r), DVec3::ZERO, r, RHO, 0, 0, Constraint::Free);
-    let plane = Wall { shape: WallShape::Plane { point: DVec3::ZERO, normal: DVec3::Z }, cohesive: false, material: Some(wall_m) };
-    let law = ContactLaw { normal: NormalSpringDashpot { kn_n_m: kn, gamma_n_per_s: gn }, tangential: NoTangential, cohesion: NoCohesion };
-    let e = Simulation::new(b, law, vec![plane], BodyTerms::default(), None, None, 1e-3).unwrap_err();
+    b.push_sphere(
+        DVec3::new(0.0, 0.0, r),
+        DVec3::ZERO,
+        r,
+        RHO,
+        0,
+        0,
+        Constraint::Free,
+    );
+    let plane = Wall {
+        shape: WallShape::Plane {
+            point: DVec3::ZERO,
+            normal: DVec3::Z,
+        },
+        cohesive: false,
+        material: Some(wall_m),
+    };
+    let law = ContactLaw {
+        normal: NormalSpringDashpot {
+            kn_n_m: kn,
+            gamma_n_per_s: gn,
+        },
+        tangential: NoTangential,
+        cohesion: NoCohesion,
+    };
+    let e =
+        Simulation::new(b, law, vec![plane], BodyTerms::default(), None, None, 1e-3).unwrap_err();
     assert!(format!("{e}").contains("walls[0] sets friction"), "{e}");
 }

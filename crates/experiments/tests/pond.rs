@@ -84,9 +84,15 @@ fn the_fill_lies_in_the_bowl_and_its_column_clear_of_the_boulder_and_overlaps_no
             rc - p.x.hypot(p.y)
         };
         assert!(wall_gap >= r, "grain {i} at {p} crosses the container");
-        assert!(p.length() - s.boulder_radius_m() >= r, "grain {i} overlaps the boulder");
+        assert!(
+            p.length() - s.boulder_radius_m() >= r,
+            "grain {i} overlaps the boulder"
+        );
         for j in 1..i {
-            assert!((p - b.pos[j]).length() >= r + b.radius[j], "grains {j} and {i} overlap");
+            assert!(
+                (p - b.pos[j]).length() >= r + b.radius[j],
+                "grains {j} and {i} overlap"
+            );
         }
     }
     // The fill stands above the rim: the lattice packs less than the pond will.
@@ -99,7 +105,10 @@ fn a_settled_pond_carries_the_boulder_at_its_equator_and_the_pull_takes_it_out()
     let state = prepared(1);
     let r = &state.report;
     assert!(r.settled, "{}", r.reason);
-    assert!(r.n_grains < r.n_filled, "the skim removed the fill above the rim");
+    assert!(
+        r.n_grains < r.n_filled,
+        "the skim removed the fill above the rim"
+    );
     // Half-immersed: the surface is at the equator to within a grain, and the boulder sank
     // into the pond by less than a grain.
     assert!(r.stats.highest_grain_top_m <= s.d_max_m);

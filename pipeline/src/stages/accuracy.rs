@@ -32,7 +32,10 @@ const BRIDGE_QUANTITIES: [(&str, &str); 7] = [
     ("yield_stress_pa", "/summary/yield_stress_pa"),
     ("onset_delta_f_n", "/summary/onset/delta_f_n"),
     ("linear_slope_n_per_m", "/summary/linear/fit/slope"),
-    ("tension_fraction_at_yield", "/summary/factors/tension_fraction"),
+    (
+        "tension_fraction_at_yield",
+        "/summary/factors/tension_fraction",
+    ),
     ("bridge_radius_m", "/summary/profile/radius_m"),
     ("max_tension_n", "/summary/max_tension_n"),
     ("settle_time_s", "/settle_time_s"),
@@ -317,7 +320,13 @@ fn add_run(
 
 /// The study's runs and stages: `(bridge runs, bridge spread runs, pile runs, pile spread runs,
 /// new stages)`.
-type Plan = (Vec<AccRun>, Vec<AccRun>, Vec<AccRun>, Vec<AccRun>, Vec<Stage<Config>>);
+type Plan = (
+    Vec<AccRun>,
+    Vec<AccRun>,
+    Vec<AccRun>,
+    Vec<AccRun>,
+    Vec<Stage<Config>>,
+);
 
 fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
     let acc = &config.profile.accuracy;
@@ -328,55 +337,169 @@ fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
     if config.profile.bridges.enabled {
         let b = &config.profile.bridges;
         let a = &acc.bridge;
-        let settle = ("settle", bridges::SETTLE_VERSION, bridges::settle_stage as RunFn);
+        let settle = (
+            "settle",
+            bridges::SETTLE_VERSION,
+            bridges::settle_stage as RunFn,
+        );
         let pull = ("pull", bridges::PULL_VERSION, bridges::pull_stage as RunFn);
-        let mut push = |axis: &str, value: Value, fineness: f64, knobs: BridgeKnobs, seed: u64, out: &mut Vec<AccRun>| -> Result<()> {
+        let mut push = |axis: &str,
+                        value: Value,
+                        fineness: f64,
+                        knobs: BridgeKnobs,
+                        seed: u64,
+                        out: &mut Vec<AccRun>|
+         -> Result<()> {
             let mut label = bridge_label(&knobs);
             if seed != a.seed {
                 label = format!("{label}.s{seed}");
             }
             let params = bridge_params(config, &knobs, seed).with_context(|| ctx("bridge"))?;
             let (prep, run) = add_run(&existing, config, &mut new, settle, pull, &label, params);
-            out.push(AccRun { axis: axis.into(), label, value, fineness, prep, run });
+            out.push(AccRun {
+                axis: axis.into(),
+                label,
+                value,
+                fineness,
+                prep,
+                run,
+            });
             Ok(())
         };
         let base = BridgeKnobs::default();
         let c = &b.contact;
         // The base on every axis, with its fineness there.
         let axes: Vec<(&str, Value, f64)> = vec![
-            ("steps_per_contact", json!(c.steps_per_contact), c.steps_per_contact),
-            ("gravity", json!(gravity_label(&b.gravity)), if exact_gravity(&b.gravity) { 1.0 } else { 0.0 }),
+            (
+                "steps_per_contact",
+                json!(c.steps_per_contact),
+                c.steps_per_contact,
+            ),
+            (
+                "gravity",
+                json!(gravity_label(&b.gravity)),
+                if exact_gravity(&b.gravity) { 1.0 } else { 0.0 },
+            ),
             ("skin_over_radius", json!(c.skin_over_radius), 1.0),
             ("kn_factor", json!(1.0), 1.0),
-            ("grains_per_layer", json!(bridges::system_for(b, &Run::new(&b.gravity_check.system, 1.0, true, a.seed))?.grains_per_layer), 0.0),
-            ("energy_ratio", json!(b.settle.energy_ratio_threshold), -b.settle.energy_ratio_threshold.log10() ),
+            (
+                "grains_per_layer",
+                json!(
+                    bridges::system_for(b, &Run::new(&b.gravity_check.system, 1.0, true, a.seed))?
+                        .grains_per_layer
+                ),
+                0.0,
+            ),
+            (
+                "energy_ratio",
+                json!(b.settle.energy_ratio_threshold),
+                -b.settle.energy_ratio_threshold.log10(),
+            ),
         ];
         let base_grains = axes[4].1.as_u64().unwrap_or(0) as f64;
         for (axis, v, f) in axes {
-            let f = if axis == "grains_per_layer" { base_grains } else { f };
+            let f = if axis == "grains_per_layer" {
+                base_grains
+            } else {
+                f
+            };
             push(axis, v, f, base.clone(), a.seed, &mut bruns)?;
         }
         for &v in &a.steps_per_contact {
-            push("steps_per_contact", json!(v), v, BridgeKnobs { steps_per_contact: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "steps_per_contact",
+                json!(v),
+                v,
+                BridgeKnobs {
+                    steps_per_contact: Some(v),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for g in &a.gravity {
-            push("gravity", json!(gravity_label(g)), if exact_gravity(g) { 1.0 } else { 0.0 }, BridgeKnobs { gravity: Some(*g), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "gravity",
+                json!(gravity_label(g)),
+                if exact_gravity(g) { 1.0 } else { 0.0 },
+                BridgeKnobs {
+                    gravity: Some(*g),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for &v in &a.skin_over_radius {
-            push("skin_over_radius", json!(v), 0.0, BridgeKnobs { skin_over_radius: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "skin_over_radius",
+                json!(v),
+                0.0,
+                BridgeKnobs {
+                    skin_over_radius: Some(v),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for &v in &a.kn_factors {
-            push("kn_factor", json!(v), v, BridgeKnobs { kn_factor: Some(v), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "kn_factor",
+                json!(v),
+                v,
+                BridgeKnobs {
+                    kn_factor: Some(v),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for &n in &a.grains_per_layer {
-            push("grains_per_layer", json!(n), n as f64, BridgeKnobs { grains_per_layer: Some(n), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "grains_per_layer",
+                json!(n),
+                n as f64,
+                BridgeKnobs {
+                    grains_per_layer: Some(n),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for &e in &a.energy_ratio {
-            push("energy_ratio", json!(e), -e.log10(), BridgeKnobs { energy_ratio: Some(e), ..base.clone() }, a.seed, &mut bruns)?;
+            push(
+                "energy_ratio",
+                json!(e),
+                -e.log10(),
+                BridgeKnobs {
+                    energy_ratio: Some(e),
+                    ..base.clone()
+                },
+                a.seed,
+                &mut bruns,
+            )?;
         }
-        push("combined", json!("profile"), 1.0, base.clone(), a.seed, &mut bruns)?;
+        push(
+            "combined",
+            json!("profile"),
+            1.0,
+            base.clone(),
+            a.seed,
+            &mut bruns,
+        )?;
         for k in &a.combined {
-            push("combined", json!(k.label), 0.0, k.clone(), a.seed, &mut bruns)?;
+            push(
+                "combined",
+                json!(k.label),
+                0.0,
+                k.clone(),
+                a.seed,
+                &mut bruns,
+            )?;
         }
         for &s in &b.gravity_check.seeds {
             push("seed", json!(s), 0.0, base.clone(), s, &mut bspread)?;
@@ -385,50 +508,135 @@ fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
     if config.profile.rubble_pile.enabled {
         let rp = &config.profile.rubble_pile;
         let a = &acc.pile;
-        let agg = ("aggregate", rubble_pile::AGGREGATE_VERSION, rubble_pile::aggregate_stage as RunFn);
-        let spin = ("spinup", rubble_pile::SPINUP_VERSION, rubble_pile::spin_stage as RunFn);
-        let mut push = |axis: &str, value: Value, fineness: f64, knobs: PileKnobs, out: &mut Vec<AccRun>| {
-            let label = pile_label(&knobs);
-            let params = pile_params(config, &knobs);
-            let (prep, run) = add_run(&existing, config, &mut new, agg, spin, &label, params);
-            out.push(AccRun { axis: axis.into(), label, value, fineness, prep, run });
-        };
+        let agg = (
+            "aggregate",
+            rubble_pile::AGGREGATE_VERSION,
+            rubble_pile::aggregate_stage as RunFn,
+        );
+        let spin = (
+            "spinup",
+            rubble_pile::SPINUP_VERSION,
+            rubble_pile::spin_stage as RunFn,
+        );
+        let mut push =
+            |axis: &str, value: Value, fineness: f64, knobs: PileKnobs, out: &mut Vec<AccRun>| {
+                let label = pile_label(&knobs);
+                let params = pile_params(config, &knobs);
+                let (prep, run) = add_run(&existing, config, &mut new, agg, spin, &label, params);
+                out.push(AccRun {
+                    axis: axis.into(),
+                    label,
+                    value,
+                    fineness,
+                    prep,
+                    run,
+                });
+            };
         let base = PileKnobs::default();
         let c = &rp.contact;
-        let exact = rp.gravity.mode == rubble_dem::GravityMode::Direct && rp.gravity.refresh_every == 1;
+        let exact =
+            rp.gravity.mode == rubble_dem::GravityMode::Direct && rp.gravity.refresh_every == 1;
         let gl = |g: &rubble_experiments::rubble_pile::PileGravity| match g.mode {
             rubble_dem::GravityMode::Direct => format!("direct/{}", g.refresh_every),
-            rubble_dem::GravityMode::Tree { theta, .. } => format!("tree θ{theta}/{}", g.refresh_every),
+            rubble_dem::GravityMode::Tree { theta, .. } => {
+                format!("tree θ{theta}/{}", g.refresh_every)
+            }
         };
         for (axis, v, f) in [
-            ("steps_per_contact", json!(c.steps_per_contact), c.steps_per_contact),
-            ("gravity", json!(gl(&rp.gravity)), if exact { 1.0 } else { 0.0 }),
+            (
+                "steps_per_contact",
+                json!(c.steps_per_contact),
+                c.steps_per_contact,
+            ),
+            (
+                "gravity",
+                json!(gl(&rp.gravity)),
+                if exact { 1.0 } else { 0.0 },
+            ),
             ("kn_factor", json!(1.0), 1.0),
-            ("energy_ratio", json!(rp.form.energy_ratio_threshold), -rp.form.energy_ratio_threshold.log10()),
+            (
+                "energy_ratio",
+                json!(rp.form.energy_ratio_threshold),
+                -rp.form.energy_ratio_threshold.log10(),
+            ),
             ("n_boulders", json!(a.n_boulders), a.n_boulders as f64),
             ("combined", json!("profile"), 1.0),
         ] {
             push(axis, v, f, base.clone(), &mut pruns);
         }
         for &v in &a.steps_per_contact {
-            push("steps_per_contact", json!(v), v, PileKnobs { steps_per_contact: Some(v), ..base.clone() }, &mut pruns);
+            push(
+                "steps_per_contact",
+                json!(v),
+                v,
+                PileKnobs {
+                    steps_per_contact: Some(v),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
         }
         for g in &a.gravity {
             let e = g.mode == rubble_dem::GravityMode::Direct && g.refresh_every == 1;
-            push("gravity", json!(gl(g)), if e { 1.0 } else { 0.0 }, PileKnobs { gravity: Some(*g), ..base.clone() }, &mut pruns);
+            push(
+                "gravity",
+                json!(gl(g)),
+                if e { 1.0 } else { 0.0 },
+                PileKnobs {
+                    gravity: Some(*g),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
         }
         for &v in &a.kn_factors {
-            push("kn_factor", json!(v), v, PileKnobs { kn_factor: Some(v), ..base.clone() }, &mut pruns);
+            push(
+                "kn_factor",
+                json!(v),
+                v,
+                PileKnobs {
+                    kn_factor: Some(v),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
         }
         for &e in &a.energy_ratio {
-            push("energy_ratio", json!(e), -e.log10(), PileKnobs { energy_ratio: Some(e), ..base.clone() }, &mut pruns);
+            push(
+                "energy_ratio",
+                json!(e),
+                -e.log10(),
+                PileKnobs {
+                    energy_ratio: Some(e),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
         }
         for &n in &a.n_boulders_axis {
-            push("n_boulders", json!(n), n as f64, PileKnobs { n_boulders: Some(n), ..base.clone() }, &mut pruns);
+            push(
+                "n_boulders",
+                json!(n),
+                n as f64,
+                PileKnobs {
+                    n_boulders: Some(n),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
         }
         push("seed", json!(a.seed), 0.0, base.clone(), &mut pspread);
         for &s in &a.spread_seeds {
-            push("seed", json!(s), 0.0, PileKnobs { seed: Some(s), ..base.clone() }, &mut pspread);
+            push(
+                "seed",
+                json!(s),
+                0.0,
+                PileKnobs {
+                    seed: Some(s),
+                    ..base.clone()
+                },
+                &mut pspread,
+            );
         }
     }
     Ok((bruns, bspread, pruns, pspread, new))
@@ -503,7 +711,11 @@ struct SizeParams {
 }
 
 /// A run's headline numbers (null where it could not measure one).
-fn quantities(input: &StageInput, r: &AccRun, bridge: bool) -> Result<BTreeMap<String, Option<f64>>> {
+fn quantities(
+    input: &StageInput,
+    r: &AccRun,
+    bridge: bool,
+) -> Result<BTreeMap<String, Option<f64>>> {
     let prep: Value = input.upstream_json(&r.prep, "values.json")?;
     let run: Value = input.upstream_json(&r.run, "values.json")?;
     let mut q = BTreeMap::new();
@@ -563,20 +775,34 @@ fn spread(rows: &[BTreeMap<String, Option<f64>>]) -> BTreeMap<String, Value> {
             (Some(m), Some(sd)) if m != 0.0 => Some(sd / m.abs()),
             _ => None,
         };
-        out.insert(name.clone(), json!({"n": xs.len(), "mean": s["mean"], "sd": s["sd"], "relative_sd": rel}));
+        out.insert(
+            name.clone(),
+            json!({"n": xs.len(), "mean": s["mean"], "sd": s["sd"], "relative_sd": rel}),
+        );
     }
     out
 }
 
 /// The rows of one study: per run its numbers, and per axis its errors against the axis's finest.
-fn study(input: &StageInput, runs: &[AccRun], spread_runs: &[AccRun], bridge: bool) -> Result<(Value, Value)> {
+fn study(
+    input: &StageInput,
+    runs: &[AccRun],
+    spread_runs: &[AccRun],
+    bridge: bool,
+) -> Result<(Value, Value)> {
     let mut q = vec![];
     for r in runs {
         q.push(quantities(input, r, bridge)?);
     }
-    let sq: Vec<_> = spread_runs.iter().map(|r| quantities(input, r, bridge)).collect::<Result<_>>()?;
+    let sq: Vec<_> = spread_runs
+        .iter()
+        .map(|r| quantities(input, r, bridge))
+        .collect::<Result<_>>()?;
     let spread = spread(&sq);
-    let base = runs.iter().position(|r| r.axis != "seed").context("no base run")?;
+    let base = runs
+        .iter()
+        .position(|r| r.axis != "seed")
+        .context("no base run")?;
     let mut rows = vec![];
     let mut timing = vec![];
     let wall = |r: &AccRun| -> Option<f64> {
@@ -593,10 +819,13 @@ fn study(input: &StageInput, runs: &[AccRun], spread_runs: &[AccRun], bridge: bo
     for axis in axes {
         let idx: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].axis == axis).collect();
         // The finest; ties go to the earlier (the base comes first on every axis).
-        let reference = idx
-            .iter()
-            .copied()
-            .fold(idx[0], |best, i| if runs[i].fineness > runs[best].fineness { i } else { best });
+        let reference = idx.iter().copied().fold(idx[0], |best, i| {
+            if runs[i].fineness > runs[best].fineness {
+                i
+            } else {
+                best
+            }
+        });
         for &i in &idx {
             let r = &runs[i];
             let mut err = BTreeMap::new();
@@ -689,10 +918,14 @@ fn analytic(p: &crate::config::AccuracyAnalytic, sd: &SizeParams) -> Result<(Val
         tols.push(RD_TOLERANCE);
     }
     tols.sort_by(|x, y| y.total_cmp(x));
-    let t_ref = time_per_call(p.timing_calls, || e.index_symbols_with_tolerance(RD_TOLERANCE)[0]);
+    let t_ref = time_per_call(p.timing_calls, || {
+        e.index_symbols_with_tolerance(RD_TOLERANCE)[0]
+    });
     for &tol in &tols {
         let v = e.index_symbols_with_tolerance(tol);
-        let err = (0..3).map(|i| ((v[i] - exact[i]) / exact[i]).abs()).fold(0.0, f64::max);
+        let err = (0..3)
+            .map(|i| ((v[i] - exact[i]) / exact[i]).abs())
+            .fold(0.0, f64::max);
         let sum_err = ((v[0] + v[1] + v[2]) - 2.0).abs() / 2.0;
         rd_rows.push(json!({"tolerance": tol, "index_symbols": v, "max_relative_error": err,
                             "sum_minus_two_over_two": sum_err, "is_reference": tol == RD_TOLERANCE}));
@@ -703,7 +936,11 @@ fn analytic(p: &crate::config::AccuracyAnalytic, sd: &SizeParams) -> Result<(Val
     let mut q_rows = vec![];
     let mut q_time = vec![];
     for &r0 in &sd.smallest_radii_m {
-        let d = rubble_analytic::size_distribution::CubicDistribution::new(r0, sd.largest_radius_m, 1.0)?;
+        let d = rubble_analytic::size_distribution::CubicDistribution::new(
+            r0,
+            sd.largest_radius_m,
+            1.0,
+        )?;
         let closed = d.mean_radius_m();
         // log-Simpson's exp(ln r) can land a rounding outside [r0, r1]: clamp it back in.
         let n_of = |r: f64| {
@@ -761,7 +998,11 @@ fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
 /// Points not dominated in (wall time, error): sorted by wall time, each with less error than
 /// every faster one.
 pub fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    let mut p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+    let mut p: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
     p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let mut front: Vec<(f64, f64)> = vec![];
     for q in p {
@@ -784,7 +1025,10 @@ struct Point {
 
 /// Per study, every run that has both a wall time and an error.
 fn points(values: &Value, timing: &Value, study: &str) -> Vec<Point> {
-    let rows = values[study]["rows"].as_array().cloned().unwrap_or_default();
+    let rows = values[study]["rows"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
     let times = timing[study].as_array().cloned().unwrap_or_default();
     rows.iter()
         .zip(&times)
@@ -820,8 +1064,14 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
     let mut out = Outputs::new();
     let mut dropped = serde_json::Map::new();
     for (study, title) in [
-        ("bridge", "Bridge: error against wall time per knob (lines: Pareto fronts)"),
-        ("pile", "Aggregate: error against wall time per knob (lines: Pareto fronts)"),
+        (
+            "bridge",
+            "Bridge: error against wall time per knob (lines: Pareto fronts)",
+        ),
+        (
+            "pile",
+            "Aggregate: error against wall time per knob (lines: Pareto fronts)",
+        ),
     ] {
         let pts = points(&values, &timing, study);
         if pts.is_empty() {
@@ -850,7 +1100,11 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
         // left out of the front, which is over measured errors only.
         layers.push(Layer::Scatter {
             label: "axis references (error 0 by definition)".into(),
-            points: pts.iter().filter(|p| p.is_reference).map(|p| (p.wall_s, ERROR_FLOOR)).collect(),
+            points: pts
+                .iter()
+                .filter(|p| p.is_reference)
+                .map(|p| (p.wall_s, ERROR_FLOOR))
+                .collect(),
             color: palette::GUIDE,
             marker_px: 3,
         });
@@ -862,11 +1116,24 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
             let on_axis: Vec<(f64, f64)> = pts
                 .iter()
                 .filter(|p| &p.axis == axis)
-                .map(|p| (p.wall_s, if p.is_reference { ERROR_FLOOR } else { clamp(p.error) }))
+                .map(|p| {
+                    (
+                        p.wall_s,
+                        if p.is_reference {
+                            ERROR_FLOOR
+                        } else {
+                            clamp(p.error)
+                        },
+                    )
+                })
                 .collect();
             layers.push(Layer::Scatter {
                 label: axis.replace('_', " "),
-                points: pts.iter().filter(|p| &p.axis == axis && !p.is_reference).map(|p| (p.wall_s, clamp(p.error))).collect(),
+                points: pts
+                    .iter()
+                    .filter(|p| &p.axis == axis && !p.is_reference)
+                    .map(|p| (p.wall_s, clamp(p.error)))
+                    .collect(),
                 color,
                 marker_px: 5,
             });
@@ -879,7 +1146,11 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
             });
         }
         // The profile's run sits on every axis with that axis's error; mark its worst.
-        if let Some(p) = pts.iter().filter(|p| p.is_profile && !p.is_reference).max_by(|a, b| a.error.total_cmp(&b.error)) {
+        if let Some(p) = pts
+            .iter()
+            .filter(|p| p.is_profile && !p.is_reference)
+            .max_by(|a, b| a.error.total_cmp(&b.error))
+        {
             layers.push(Layer::Marker {
                 label: format!("this profile ({})", input.profile),
                 point: (p.wall_s, clamp(p.error)),
@@ -893,11 +1164,25 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
                 color: palette::TUMBLERS,
             });
         }
-        let decade = |v: f64, up: bool| if up { 10f64.powf(v.log10().ceil()) } else { 10f64.powf(v.log10().floor()) };
+        let decade = |v: f64, up: bool| {
+            if up {
+                10f64.powf(v.log10().ceil())
+            } else {
+                10f64.powf(v.log10().floor())
+            }
+        };
         let fig = Figure {
             title: title.into(),
-            x: Axis::log("Wall time of the run [s]", decade(x_lo / 1.5, false), decade(x_hi * 1.5, true)),
-            y: Axis::log("RMS error / seed spread (reference runs on the floor)", ERROR_FLOOR / 1.5, decade(y_hi * 1.5, true)),
+            x: Axis::log(
+                "Wall time of the run [s]",
+                decade(x_lo / 1.5, false),
+                decade(x_hi * 1.5, true),
+            ),
+            y: Axis::log(
+                "RMS error / seed spread (reference runs on the floor)",
+                ERROR_FLOOR / 1.5,
+                decade(y_hi * 1.5, true),
+            ),
             layers,
             legend: true,
             size_px: (style.figures.width_px, style.figures.height_px),
@@ -916,13 +1201,26 @@ mod tests {
 
     #[test]
     fn the_pareto_front_keeps_only_undominated_points() {
-        let pts = [(1.0, 5.0), (2.0, 1.0), (3.0, 2.0), (0.5, 9.0), (4.0, 0.5), (2.0, 3.0)];
-        assert_eq!(pareto_front(&pts), vec![(0.5, 9.0), (1.0, 5.0), (2.0, 1.0), (4.0, 0.5)]);
+        let pts = [
+            (1.0, 5.0),
+            (2.0, 1.0),
+            (3.0, 2.0),
+            (0.5, 9.0),
+            (4.0, 0.5),
+            (2.0, 3.0),
+        ];
+        assert_eq!(
+            pareto_front(&pts),
+            vec![(0.5, 9.0), (1.0, 5.0), (2.0, 1.0), (4.0, 0.5)]
+        );
         assert!(pareto_front(&[(f64::NAN, 1.0)]).is_empty());
     }
 
     fn config(profile: &str) -> Config {
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .unwrap()
+            .to_path_buf();
         Config::load(&root, profile).unwrap()
     }
 
@@ -942,12 +1240,23 @@ mod tests {
             assert_eq!(base.prep, format!("settle.{sys}.cs1.s{s}"), "{profile}");
             assert_eq!(base.run, format!("pull.{sys}.cs1.s{s}"), "{profile}");
             // The exact-gravity point is the gravity check's reference run.
-            let exact = bruns.iter().find(|r| r.axis == "gravity" && r.fineness == 1.0).unwrap();
-            assert_eq!(exact.prep, format!("settle.{sys}.cs1.s{s}.gref"), "{profile}");
+            let exact = bruns
+                .iter()
+                .find(|r| r.axis == "gravity" && r.fineness == 1.0)
+                .unwrap();
+            assert_eq!(
+                exact.prep,
+                format!("settle.{sys}.cs1.s{s}.gref"),
+                "{profile}"
+            );
             assert_eq!(bspread.len(), c.profile.bridges.gravity_check.seeds.len());
             // Every run's stages are in the DAG.
             for r in bruns.iter().chain(&pruns) {
-                assert!(dag.stage(&r.prep).is_ok() && dag.stage(&r.run).is_ok(), "{}", r.label);
+                assert!(
+                    dag.stage(&r.prep).is_ok() && dag.stage(&r.run).is_ok(),
+                    "{}",
+                    r.label
+                );
             }
         }
         // The quick aggregate is the quick profile's own seed-1 spin-up at the study's B.
@@ -963,16 +1272,28 @@ mod tests {
     fn a_knob_changes_exactly_its_parameter() {
         let c = config("paper");
         let (s0, p0) = bridge_params(&c, &BridgeKnobs::default(), 1).unwrap();
-        let k = BridgeKnobs { steps_per_contact: Some(100.0), ..Default::default() };
+        let k = BridgeKnobs {
+            steps_per_contact: Some(100.0),
+            ..Default::default()
+        };
         let (s1, p1) = bridge_params(&c, &k, 1).unwrap();
         assert_eq!(p0, p1);
         let mut s = s0.clone();
         s["contact"]["steps_per_contact"] = json!(100.0);
         assert_eq!(s, s1);
-        let k = BridgeKnobs { kn_factor: Some(2.0), ..Default::default() };
+        let k = BridgeKnobs {
+            kn_factor: Some(2.0),
+            ..Default::default()
+        };
         let (s2, _) = bridge_params(&c, &k, 1).unwrap();
-        assert_eq!(s2["contact"]["kn_n_m"], json!(s0["contact"]["kn_n_m"].as_f64().unwrap() * 2.0));
-        assert_eq!(s2["contact"]["kt_n_m"], json!(s0["contact"]["kt_n_m"].as_f64().unwrap() * 2.0));
+        assert_eq!(
+            s2["contact"]["kn_n_m"],
+            json!(s0["contact"]["kn_n_m"].as_f64().unwrap() * 2.0)
+        );
+        assert_eq!(
+            s2["contact"]["kt_n_m"],
+            json!(s0["contact"]["kt_n_m"].as_f64().unwrap() * 2.0)
+        );
     }
 }
 
@@ -994,11 +1315,22 @@ fn num(v: &Value, digits: usize) -> String {
 /// analytic tolerances.
 pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> Result<()> {
     use std::fmt::Write;
-    writeln!(md, "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n")?;
+    writeln!(
+        md,
+        "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n"
+    )?;
     writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is each run's wall time (its two stages, as the cache recorded them, one thread each) over the profile run's; the step ratio (deterministic, from the preparation's step count) says how much of it is work. Wall times come from the runs that made the cache entries: in one `make paper` they share a machine and its load, entries imported from another machine do not.\n")?;
     for (study, what, system) in [
-        ("bridge", "Bridge", v["bridge_system"].as_str().unwrap_or("?").to_string()),
-        ("pile", "Aggregate", format!("B = {}", v["pile_bond_number"])),
+        (
+            "bridge",
+            "Bridge",
+            v["bridge_system"].as_str().unwrap_or("?").to_string(),
+        ),
+        (
+            "pile",
+            "Aggregate",
+            format!("B = {}", v["pile_bond_number"]),
+        ),
     ] {
         let Some(rows) = v[study]["rows"].as_array() else {
             continue;
@@ -1009,7 +1341,8 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             .map(|o| o.keys().cloned().collect())
             .unwrap_or_default();
         writeln!(md, "### {what} ({system}, profile `{profile}`)\n")?;
-        let mut head = "| axis | run | settled | wall [s] | × profile | steps × profile |".to_string();
+        let mut head =
+            "| axis | run | settled | wall [s] | × profile | steps × profile |".to_string();
         let mut rule = "|---|---|---|---|---|---|".to_string();
         for n in &names {
             head.push_str(&format!(" {n} |"));
@@ -1023,9 +1356,21 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
                 "| {} | `{}`{}{} | {} | {} | {} | {} |",
                 r["axis"].as_str().unwrap_or("?"),
                 r["label"].as_str().unwrap_or("?"),
-                if r["is_reference"] == true { " (reference)" } else { "" },
-                if r["is_profile"] == true { " (profile)" } else { "" },
-                match r["settled"].as_bool() { Some(true) => "yes", Some(false) => "**no**", None => "—" },
+                if r["is_reference"] == true {
+                    " (reference)"
+                } else {
+                    ""
+                },
+                if r["is_profile"] == true {
+                    " (profile)"
+                } else {
+                    ""
+                },
+                match r["settled"].as_bool() {
+                    Some(true) => "yes",
+                    Some(false) => "**no**",
+                    None => "—",
+                },
                 num(&tm["wall_s"], 1),
                 num(&tm["wall_over_profile"], 2),
                 num(&r["steps_over_profile"], 2),
@@ -1035,13 +1380,25 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
                 if r["is_reference"] == true {
                     line.push_str(" ref |");
                 } else {
-                    line.push_str(&format!(" {} ({}) |", pct(&e["relative_error"]), num(&e["over_spread"], 2)));
+                    line.push_str(&format!(
+                        " {} ({}) |",
+                        pct(&e["relative_error"]),
+                        num(&e["over_spread"], 2)
+                    ));
                 }
             }
             line.push_str(&format!(
                 " {} | {} |",
-                if r["is_reference"] == true { "ref".into() } else { num(&r["rms_error_over_spread"], 2) },
-                if r["identical_to_profile_run"] == true { "yes" } else { "no" }
+                if r["is_reference"] == true {
+                    "ref".into()
+                } else {
+                    num(&r["rms_error_over_spread"], 2)
+                },
+                if r["identical_to_profile_run"] == true {
+                    "yes"
+                } else {
+                    "no"
+                }
             ));
             writeln!(md, "{line}")?;
         }
@@ -1052,7 +1409,10 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         }
         line.push_str(" 1 | |");
         writeln!(md, "{line}\n")?;
-        writeln!(md, "Each cell: relative error (error / spread). `ref`: the axis's reference.\n")?;
+        writeln!(
+            md,
+            "Each cell: relative error (error / spread). `ref`: the axis's reference.\n"
+        )?;
         // The profile's place on each axis's front (errors on one axis share a reference).
         let pts = points(v, t, study);
         let mut verdicts = vec![];
@@ -1081,7 +1441,11 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             ));
         }
         if !verdicts.is_empty() {
-            writeln!(md, "The profile's run on each axis: {}.\n", verdicts.join("; "))?;
+            writeln!(
+                md,
+                "The profile's run on each axis: {}.\n",
+                verdicts.join("; ")
+            )?;
         }
         if study == "pile" {
             writeln!(md, "The failure spin is resolved to one kick ({} ω_sph): an error of one kick is the smallest it can show.\n", v["pile_failure_spin_resolution_over_omega_sph"])?;
@@ -1089,28 +1453,52 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
     }
     let a = &v["analytic"];
     if let Some(rows) = a["rd"]["rows"].as_array() {
-        writeln!(md, "### Analytic: Carlson's R_D tolerance (ellipsoid {:?} m, index symbols A_i)\n", a["rd"]["ellipsoid_axes_m"].as_array().map(|x| x.iter().filter_map(Value::as_f64).collect::<Vec<_>>()).unwrap_or_default())?;
+        writeln!(
+            md,
+            "### Analytic: Carlson's R_D tolerance (ellipsoid {:?} m, index symbols A_i)\n",
+            a["rd"]["ellipsoid_axes_m"]
+                .as_array()
+                .map(|x| x.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
+                .unwrap_or_default()
+        )?;
         writeln!(md, "| tolerance r | max relative error of A_i | |ΣA_i − 2| / 2 | time per call [s] | × reference |\n|---|---|---|---|---|")?;
         let times = t["analytic"]["rd"].as_array().cloned().unwrap_or_default();
         for (r, tm) in rows.iter().zip(&times) {
-            writeln!(md, "| {:e}{} | {:.2e} | {:.2e} | {:.3e} | {} |",
+            writeln!(
+                md,
+                "| {:e}{} | {:.2e} | {:.2e} | {:.3e} | {} |",
                 r["tolerance"].as_f64().unwrap_or(f64::NAN),
-                if r["is_reference"] == true { " (the engine's)" } else { "" },
+                if r["is_reference"] == true {
+                    " (the engine's)"
+                } else {
+                    ""
+                },
                 r["max_relative_error"].as_f64().unwrap_or(f64::NAN),
                 r["sum_minus_two_over_two"].as_f64().unwrap_or(f64::NAN),
                 tm["s_per_call"].as_f64().unwrap_or(f64::NAN),
-                num(&tm["time_over_reference"], 2))?;
+                num(&tm["time_over_reference"], 2)
+            )?;
         }
     }
     if let Some(rows) = a["quadrature"]["rows"].as_array() {
         writeln!(md, "\n### Analytic: log-Simpson quadrature of the Appendix's mean radius against its closed form\n")?;
-        writeln!(md, "| r0 [m] | intervals | relative error | time per evaluation [s] |\n|---|---|---|---|")?;
-        let times = t["analytic"]["quadrature"].as_array().cloned().unwrap_or_default();
+        writeln!(
+            md,
+            "| r0 [m] | intervals | relative error | time per evaluation [s] |\n|---|---|---|---|"
+        )?;
+        let times = t["analytic"]["quadrature"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
         for (r, tm) in rows.iter().zip(&times) {
-            writeln!(md, "| {:e} | {} | {:.2e} | {:.3e} |",
-                r["smallest_radius_m"].as_f64().unwrap_or(f64::NAN), r["intervals"],
+            writeln!(
+                md,
+                "| {:e} | {} | {:.2e} | {:.3e} |",
+                r["smallest_radius_m"].as_f64().unwrap_or(f64::NAN),
+                r["intervals"],
                 r["relative_error"].as_f64().unwrap_or(f64::NAN),
-                tm["s_per_evaluation"].as_f64().unwrap_or(f64::NAN))?;
+                tm["s_per_evaluation"].as_f64().unwrap_or(f64::NAN)
+            )?;
         }
         writeln!(md, "\nThe analytic stages use the closed forms (the quadrature is their tests' independent check) and R_D at r = 1e-16; the tables show what a looser tolerance or a coarser quadrature would save and lose. Times are medians of 5 repeats measured in the `accuracy` stage's own process.\n")?;
     }

@@ -506,7 +506,10 @@ fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         let mut d = serde_json::Map::new();
         for (name, ptr) in [
             ("yield_stress_pa", "/yield_stress_pa"),
-            ("yield_delta_f_over_section_pa", "/yield_readings/delta_f_over_section_pa"),
+            (
+                "yield_delta_f_over_section_pa",
+                "/yield_readings/delta_f_over_section_pa",
+            ),
             ("max_tension_n", "/max_tension_n"),
             ("max_connected_delta_f_n", "/max_connected_delta_f_n"),
             ("onset_delta_f_n", "/onset/delta_f_n"),

@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use glam::DVec3;
 use rubble_experiments::bridge::{ContactParams, PullRecord};
 use rubble_experiments::pond::{
-    pull, prepare, PondCheckpoint, PondPull, PondSpec, PondState, PrepareOptions, PullOptions,
+    prepare, pull, PondCheckpoint, PondPull, PondSpec, PondState, PrepareOptions, PullOptions,
 };
 use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
 use serde::Deserialize;
@@ -67,7 +67,9 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
                     Stage::new(
                         id.clone(),
                         1,
-                        format!("§4.4.1: pull the boulder out of pond {seed} ({radius} m), τ × {f}"),
+                        format!(
+                            "§4.4.1: pull the boulder out of pond {seed} ({radius} m), τ × {f}"
+                        ),
                         move |c: &Config| json!({"rate_factor": f, "pull": c.profile.pond.pull}),
                         pull_stage,
                     )
@@ -157,7 +159,10 @@ fn settle_stage(input: &StageInput) -> Result<Outputs> {
     let resume = sink.resume(
         input,
         |cp: &PondCheckpoint| {
-            cp.spec == spec && cp.seed == p.seed && cp.contact == p.contact && cp.prepare == p.prepare
+            cp.spec == spec
+                && cp.seed == p.seed
+                && cp.contact == p.contact
+                && cp.prepare == p.prepare
         },
         |cp| cp.sim.time_s,
     );
@@ -237,7 +242,9 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
         ));
     })?;
     if !rec.out {
-        input.progress.warn(format!("the boulder is NOT out: {}", rec.stop_reason));
+        input
+            .progress
+            .warn(format!("the boulder is NOT out: {}", rec.stop_reason));
     }
     let mut out = json_output(json!({
         "rate_factor": p.rate_factor,
@@ -286,7 +293,8 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
         s_yy_n_per_m: f64,
     }
     let p: P = input.params()?;
-    let pull_values = |r: f64, s: u64, f: f64| input.upstream_json::<Value>(&pull_id(r, s, f), "values.json");
+    let pull_values =
+        |r: f64, s: u64, f: f64| input.upstream_json::<Value>(&pull_id(r, s, f), "values.json");
     let col = |vs: &[Value], ptr: &str| -> Vec<f64> {
         vs.iter()
             .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
@@ -496,7 +504,11 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
         if let Some(o) = rec.onset {
             y_max = y_max.max(o.delta_f_n * 2.0);
             layers.push(Layer::Line {
-                label: if k == 0 { "pond: Δf at onset".into() } else { String::new() },
+                label: if k == 0 {
+                    "pond: Δf at onset".into()
+                } else {
+                    String::new()
+                },
                 points: vec![(0.0, o.delta_f_n), (1e9, o.delta_f_n)],
                 color: palette::TUMBLERS,
                 dashed: true,
@@ -544,7 +556,10 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
     let mut pond_vtk = Vec::new();
     pond_vtk.extend(vtk(&state.pos, &state.radius));
     out.insert("fig9_settled.vtk".into(), pond_vtk);
-    out.insert("fig9_pulled.vtk".into(), vtk(&first.final_pos, &state.radius));
+    out.insert(
+        "fig9_pulled.vtk".into(),
+        vtk(&first.final_pos, &state.radius),
+    );
     out.insert(
         "values.json".into(),
         serde_json::to_vec_pretty(&json!({"seeds": p.seeds, "radius_m": p.radius_m}))?,

@@ -204,7 +204,10 @@ fn terms_section(md: &mut String, t: &Value) -> Result<()> {
         let m = &g["mode"];
         let mode = match (m.as_str(), m.get("tree")) {
             (Some(s), _) => s.to_string(),
-            (None, Some(t)) => format!("Barnes–Hut, θ = {}, leaves of {}", t["theta"], t["leaf_size"]),
+            (None, Some(t)) => format!(
+                "Barnes–Hut, θ = {}, leaves of {}",
+                t["theta"], t["leaf_size"]
+            ),
             _ => m.to_string(),
         };
         let every = g["refresh_every"].as_u64().unwrap_or(1);
@@ -219,12 +222,18 @@ fn terms_section(md: &mut String, t: &Value) -> Result<()> {
         s
     };
     let damping = |c: &Value| match c.as_f64() {
-        Some(c) if c > 0.0 => format!("; preparation only: viscous damping {} /s, off while verifying", sig(c)),
+        Some(c) if c > 0.0 => format!(
+            "; preparation only: viscous damping {} /s, off while verifying",
+            sig(c)
+        ),
         _ => String::new(),
     };
     writeln!(md, "\n## Scenes and the terms they declare\n")?;
     writeln!(md, "Every contact has the linear spring–dashpot normal law and the tangential spring with a Coulomb cap (LAMMPS `gran/hooke/history`); the rest is listed per scene. A term not listed is not evaluated (tests in `crates/dem/tests/declared_terms.rs` count evaluations).\n")?;
-    writeln!(md, "| stages | scene | cohesion slot | body terms and boundaries |\n|---|---|---|---|")?;
+    writeln!(
+        md,
+        "| stages | scene | cohesion slot | body terms and boundaries |\n|---|---|---|---|"
+    )?;
     let b = &t["bridges"];
     if b["enabled"] == json!(true) {
         let large = if b["gravity_large"].is_null() {
@@ -385,7 +394,8 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     );
     let pp = &input.params["pond"];
     let pond_run = pp["enabled"].as_bool() == Some(true);
-    let pond_paper_grains = pp["d_min_m"].as_f64() == Some(0.02) && pp["d_max_m"].as_f64() == Some(0.03);
+    let pond_paper_grains =
+        pp["d_min_m"].as_f64() == Some(0.02) && pp["d_max_m"].as_f64() == Some(0.03);
     let pond_source = format!(
         "sim: {profile} profile, {}–{} cm grains, {} seed(s), dt = t_c/{}",
         pp["d_min_m"].as_f64().unwrap_or(f64::NAN) * 100.0,
@@ -684,13 +694,25 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         }
     }
     if input.upstream.contains_key("fig_pond") {
-        writeln!(md, "### Figs. 9–10: the boulder in a regolith pond ({pond_source})\n")?;
+        writeln!(
+            md,
+            "### Figs. 9–10: the boulder in a regolith pond ({pond_source})\n"
+        )?;
         for (n, what) in [
-            ("fig9_settled", "Fig. 9: the settled pond, slice through the axis"),
+            (
+                "fig9_settled",
+                "Fig. 9: the settled pond, slice through the axis",
+            ),
             ("fig9_pulled", "Fig. 9: the end of the pull"),
-            ("fig10", "Fig. 10: net force against the boulder's rise, beside the L4 2–3 bridge"),
+            (
+                "fig10",
+                "Fig. 10: net force against the boulder's rise, beside the L4 2–3 bridge",
+            ),
         ] {
-            writeln!(md, "![{what}](../fig_pond/{n}.png) [SVG](../fig_pond/{n}.svg)\n")?;
+            writeln!(
+                md,
+                "![{what}](../fig_pond/{n}.png) [SVG](../fig_pond/{n}.svg)\n"
+            )?;
         }
         writeln!(md, "The pond's states are `../fig_pond/fig9_settled.vtk` and `fig9_pulled.vtk`, and every pond's `../pond_settle.*/pond.vtk` and `../pond_pull.*/final.vtk` (ParaView: Glyph filter, scale by `radius`; group 1 is the boulder).\n")?;
     }
@@ -710,7 +732,10 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
             ("accuracy_pile", "error against wall time, aggregate"),
         ] {
             if input.upstream["fig_accuracy"].contains_key(&format!("{n}.png")) {
-                writeln!(md, "![{what}](../fig_accuracy/{n}.png) [SVG](../fig_accuracy/{n}.svg)\n")?;
+                writeln!(
+                    md,
+                    "![{what}](../fig_accuracy/{n}.png) [SVG](../fig_accuracy/{n}.svg)\n"
+                )?;
             }
         }
     }
@@ -745,7 +770,10 @@ fn ens(v: &Value, ptr: &str, scale: f64) -> String {
 /// §4.4.1: the boulder pulled out of a regolith pond, beside the paper's 0.04 N, the L4 2–3
 /// bridge and the effective-area model.
 fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
-    writeln!(md, "\n## The boulder in a regolith pond (§4.4.1, Figs. 9–10) — {source}\n")?;
+    writeln!(
+        md,
+        "\n## The boulder in a regolith pond (§4.4.1, Figs. 9–10) — {source}\n"
+    )?;
     writeln!(md, "A 1 m boulder (the bridges') half-immersed in a hemispherical bowl of cohesive grains (C_s = 1, 1/d law) in a uniform 1 milli-g field, pulled vertically. Terms declared by the scene: contacts (linear spring–dashpot, tangential spring with the adhesive Coulomb cap, van der Waals cohesion between grains and grain–boulder), the uniform field, a non-cohesive bowl wall; no self-gravity, no periodic box. The weight (16.4 N) comes off along a 20 s raised cosine, then Δf = F − W grows from one grain–boulder bond with an e-folding time of 20 s (crates/experiments/src/pond/pull.rs says why). Detachment is read two ways: Δf when the boulder has risen half a smallest grain (the paper's \"force at which the boulder begins to move significantly\"), and the largest downward pull of the grains on the boulder over every step.\n")?;
     writeln!(md, "| container radius [m] | Δf at onset [N] | largest regolith tension [N] | grains lifted out | all out | all settled |\n|---|---|---|---|---|---|")?;
     for c in r["containers"].as_array().into_iter().flatten() {
@@ -780,11 +808,29 @@ fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
             rc["max_tension_n"][1].as_f64().map_or("—".into(), sig))?;
     }
     let m = &r["effective_area_model"];
-    let show = |v: &Value| v.as_f64().map_or("not run in this profile".to_string(), sig);
+    let show = |v: &Value| {
+        v.as_f64()
+            .map_or("not run in this profile".to_string(), sig)
+    };
     writeln!(md, "\n| quantity | paper | simulated |\n|---|---|---|")?;
-    writeln!(md, "| net detachment force | {} N | {} N |", r["paper_detachment_n"], show(&r["detachment_n"]))?;
-    writeln!(md, "| largest force to break the L4 2–3 bridge | {} N | {} N |", r["paper_l4_bridge_n"], show(&r["our_l4_bridge_max_delta_f_n"]))?;
-    writeln!(md, "| pond ÷ L4 2–3 bridge | {} | {} |", sig(r["paper_ratio_to_l4"].as_f64().unwrap_or(f64::NAN)), show(&r["our_ratio_to_l4"]))?;
+    writeln!(
+        md,
+        "| net detachment force | {} N | {} N |",
+        r["paper_detachment_n"],
+        show(&r["detachment_n"])
+    )?;
+    writeln!(
+        md,
+        "| largest force to break the L4 2–3 bridge | {} N | {} N |",
+        r["paper_l4_bridge_n"],
+        show(&r["our_l4_bridge_max_delta_f_n"])
+    )?;
+    writeln!(
+        md,
+        "| pond ÷ L4 2–3 bridge | {} | {} |",
+        sig(r["paper_ratio_to_l4"].as_f64().unwrap_or(f64::NAN)),
+        show(&r["our_ratio_to_l4"])
+    )?;
     writeln!(md, "| effective-area model 2πR² s_yy / r̄ | {} N (printed s_yy = {} N/m) | {} (our s_yy = {}) |",
         sig(m["force_printed_s_yy_n"].as_f64().unwrap_or(f64::NAN)), m["printed_s_yy_n_per_m"],
         m["force_our_s_yy_n"].as_f64().map_or("—".into(), |f| format!("{} N", sig(f))),

@@ -2,8 +2,7 @@
 
 use crate::error::{invalid, Result};
 use rubble_dem::{
-    Adhesion, ContactLaw, FrictionCap, LinearHistory, NoCohesion, NormalSpringDashpot,
-    VanDerWaals,
+    Adhesion, ContactLaw, FrictionCap, LinearHistory, NoCohesion, NormalSpringDashpot, VanDerWaals,
 };
 use serde::{Deserialize, Serialize};
 

@@ -336,7 +336,15 @@ pub fn settle_resumable(
         // A packing settled without cohesion compiles no cohesion term.
         let cs = system.settle_cs();
         if cs == 0.0 {
-            settle_on_worker(params.dry_law(), system, params, options, resume, checkpoints, progress)
+            settle_on_worker(
+                params.dry_law(),
+                system,
+                params,
+                options,
+                resume,
+                checkpoints,
+                progress,
+            )
         } else {
             let law = params.law(cs);
             settle_on_worker(law, system, params, options, resume, checkpoints, progress)
@@ -573,14 +581,9 @@ mod tests {
             ..PullProtocol::quick()
         };
         let a = pull(&dry, 0.0, &protocol, &mut |_| {}).unwrap();
-        let b = crate::bridge::pull::pull_on_worker(
-            params.law(0.0),
-            &dry,
-            0.0,
-            &protocol,
-            &mut |_| {},
-        )
-        .unwrap();
+        let b =
+            crate::bridge::pull::pull_on_worker(params.law(0.0), &dry, 0.0, &protocol, &mut |_| {})
+                .unwrap();
         assert_eq!(
             serde_json::to_string(&a).unwrap(),
             serde_json::to_string(&b).unwrap()

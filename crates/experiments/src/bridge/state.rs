@@ -267,7 +267,9 @@ mod tests {
     fn no_grain_grain_removes_only_the_grains_pull_on_one_another() {
         let mut system = BridgeSystem::paper(1, 0.05, 0.05, true, 1)
             .unwrap()
-            .with_fidelity(Fidelity::Quick { grains_per_layer: 20 })
+            .with_fidelity(Fidelity::Quick {
+                grains_per_layer: 20,
+            })
             .unwrap();
         let p = ContactParams::paper_default();
         let interactions = |system: &BridgeSystem| {

@@ -15,7 +15,9 @@
 mod prepare;
 mod pull;
 
-pub use prepare::{fill, prepare, PondCheckpoint, PondState, PondStats, PrepareOptions, PrepareReport};
+pub use prepare::{
+    fill, prepare, PondCheckpoint, PondState, PondStats, PrepareOptions, PrepareReport,
+};
 pub use pull::{pull, Crossing, PondPull, PullOptions, PullSample};
 
 use crate::bridge::system::{BOULDER_RADIUS_M, DENSITY_KG_M3};
@@ -66,9 +68,7 @@ impl PondSpec {
             return Err(invalid(
                 "container_radius_m",
                 self.container_radius_m,
-                &format!(
-                    "at least the boulder radius {BOULDER_RADIUS_M} m + 2 d_max, at most 5 m"
-                ),
+                &format!("at least the boulder radius {BOULDER_RADIUS_M} m + 2 d_max, at most 5 m"),
             ));
         }
         if !(self.g_m_s2 > 0.0 && self.g_m_s2 <= STANDARD_GRAVITY_M_S2) {

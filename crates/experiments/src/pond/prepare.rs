@@ -27,8 +27,9 @@ use crate::Progress;
 use glam::DVec3;
 use rubble_dem::rng::SplitMix64;
 use rubble_dem::{
-    time_step_info, Adhesion, Bodies, BodyTerms, Constraint, ContactKind, LinearHistory,
-    ExternalLoad, LocalDamping, Schedule, SimState, Simulation, VanDerWaals, ViscousDamping, Wall, WallShape,
+    time_step_info, Adhesion, Bodies, BodyTerms, Constraint, ContactKind, ExternalLoad,
+    LinearHistory, LocalDamping, Schedule, SimState, Simulation, VanDerWaals, ViscousDamping, Wall,
+    WallShape,
 };
 use serde::{Deserialize, Serialize};
 
@@ -258,8 +259,8 @@ pub fn fill(spec: &PondSpec, seed: u64) -> Result<Bodies> {
     let c = a * std::f64::consts::SQRT_2;
     let (rc, rb) = (spec.container_radius_m, spec.boulder_radius_m());
     let clear = 0.5 * a;
-    let want = (spec.fill_packing * spec.pond_volume_m3() / spec.mean_grain_volume_m3()).ceil()
-        as usize;
+    let want =
+        (spec.fill_packing * spec.pond_volume_m3() / spec.mean_grain_volume_m3()).ceil() as usize;
     let n = (rc / c).ceil() as i64 + 1;
     // Column height that holds `want` sites: the bowl's lattice volume plus the cylinder's,
     // with a factor 2 for the clearances.
@@ -326,7 +327,15 @@ pub fn fill(spec: &PondSpec, seed: u64) -> Result<Bodies> {
         };
         let s = spec.velocity_sigma_m_s;
         let v = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * s;
-        b.push_sphere(p, v, 0.5 * d, DENSITY_KG_M3, GRAIN_GROUP, 0, Constraint::Free);
+        b.push_sphere(
+            p,
+            v,
+            0.5 * d,
+            DENSITY_KG_M3,
+            GRAIN_GROUP,
+            0,
+            Constraint::Free,
+        );
     }
     Ok(b)
 }

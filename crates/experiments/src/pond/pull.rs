@@ -74,7 +74,11 @@ impl PullOptions {
         pos("unload_s", self.unload_s)?;
         pos("unload_step_s", self.unload_step_s)?;
         if self.unload_step_s > self.unload_s {
-            return Err(invalid("unload_step_s", self.unload_step_s, "at most unload_s"));
+            return Err(invalid(
+                "unload_step_s",
+                self.unload_step_s,
+                "at most unload_s",
+            ));
         }
         pos("start_over_bond", self.start_over_bond)?;
         pos("efold_s", self.efold_s)?;
@@ -178,11 +182,14 @@ pub fn pull(
         let first_step = sim.steps;
         let max_steps = first_step + (options.max_time_s / dt).ceil() as u64;
         let (mut samples, mut onset) = (vec![], None);
-        let mut max_tension = (f64::NEG_INFINITY, Crossing {
-            t_s: 0.0,
-            delta_f_n: 0.0,
-            rise_m: 0.0,
-        });
+        let mut max_tension = (
+            f64::NEG_INFINITY,
+            Crossing {
+                t_s: 0.0,
+                delta_f_n: 0.0,
+                rise_m: 0.0,
+            },
+        );
         let (out, reason) = loop {
             sim.run(1)?;
             // The loads of the step just taken were evaluated at the step's end time, as here.
