@@ -164,6 +164,9 @@ pub fn log_every() -> Duration {
         .map_or(Duration::from_secs(300), Duration::from_secs_f64)
 }
 
+/// Bar length of a stage that reports a fraction ([`StageProgress::show_fraction`]).
+pub const FRACTION_STEPS: u64 = 1000;
+
 /// Progress reporting for a stage. The bar only appears once the stage has run for a second, so
 /// quick stages print just their summary line. Without a terminal (`log_lines`), every
 /// [`log_every`] it prints one plain line instead.
@@ -226,6 +229,12 @@ impl StageProgress {
     }
     pub fn set_message(&self, msg: impl Into<String>) {
         self.bar.set_message(msg.into());
+    }
+    /// A simulation's progress on a bar of [`FRACTION_STEPS`] (set with
+    /// `set_length(FRACTION_STEPS)`): `fraction` (0–1) of the way, with what it is doing.
+    pub fn show_fraction(&self, fraction: f64, msg: impl Into<String>) {
+        self.set_position((fraction.clamp(0.0, 1.0) * FRACTION_STEPS as f64) as u64);
+        self.set_message(msg);
     }
     /// A stage resumed from a checkpoint says how much wall time the interrupted runs before
     /// it spent, so the recorded stage time is the whole cost, not the last part.

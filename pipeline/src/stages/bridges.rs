@@ -473,7 +473,7 @@ pub(super) fn settle_stage(input: &StageInput) -> Result<Outputs> {
         settle: rubble_experiments::bridge::SettleOptions,
     }
     let p: P = input.params()?;
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     let mut sink = FileCheckpoints::new(input, SETTLE_CHECKPOINT);
     let resume = sink.resume(
         input,
@@ -487,10 +487,10 @@ pub(super) fn settle_stage(input: &StageInput) -> Result<Outputs> {
         resume,
         &mut sink,
         &mut |pr| {
-            input.progress.set_position((pr.fraction * 1000.0) as u64);
-            input
-                .progress
-                .set_message(format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value));
+            input.progress.show_fraction(
+                pr.fraction,
+                format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value),
+            );
         },
     )?;
     if !state.report.settled {
@@ -538,7 +538,7 @@ fn relax_stage(input: &StageInput) -> Result<Outputs> {
         cs_settle: p.cs,
         ..dry.system.clone()
     };
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     let mut sink = FileCheckpoints::new(input, SETTLE_CHECKPOINT);
     let resume = sink.resume(
         input,
@@ -552,11 +552,10 @@ fn relax_stage(input: &StageInput) -> Result<Outputs> {
         resume,
         &mut sink,
         &mut |pr| {
-            input.progress.set_position((pr.fraction * 1000.0) as u64);
-            input.progress.set_message(format!(
-                "relax: t = {:.0} s, E_r = {:.2e}",
-                pr.time_s, pr.value
-            ));
+            input.progress.show_fraction(
+                pr.fraction,
+                format!("relax: t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value),
+            );
         },
     )?;
     if !state.report.settled {
@@ -636,7 +635,7 @@ pub(super) fn pull_stage(input: &StageInput) -> Result<Outputs> {
     if let Some(mu) = p.mu {
         state.params.mu = mu;
     }
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     if !state.report.settled {
         input.progress.warn(format!(
             "pulls a packing that did not settle (`{settle_id}`: {}); its values say `settled: false`",
@@ -658,10 +657,10 @@ pub(super) fn pull_stage(input: &StageInput) -> Result<Outputs> {
         resume,
         &mut sink,
         &mut |pr| {
-            input.progress.set_position((pr.fraction * 1000.0) as u64);
-            input
-                .progress
-                .set_message(format!("t = {:.0} s, Δx = {:.2e} m", pr.time_s, pr.value));
+            input.progress.show_fraction(
+                pr.fraction,
+                format!("t = {:.0} s, Δx = {:.2e} m", pr.time_s, pr.value),
+            );
         },
     )?;
     let summary = summarize(&state, &rec, &p.analysis)?;

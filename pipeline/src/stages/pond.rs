@@ -156,7 +156,7 @@ fn settle_stage(input: &StageInput) -> Result<Outputs> {
         container_radius_m: p.radius_m,
         ..p.spec
     };
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     let mut sink = FileCheckpoints::new(input, CHECKPOINT);
     let resume = sink.resume(
         input,
@@ -176,11 +176,13 @@ fn settle_stage(input: &StageInput) -> Result<Outputs> {
         resume,
         &mut sink,
         &mut |pr| {
-            input.progress.set_position((pr.fraction * 1000.0) as u64);
-            input.progress.set_message(format!(
-                "{}: t = {:.0} s, E_r = {:.2e}",
-                pr.stage, pr.time_s, pr.value
-            ));
+            input.progress.show_fraction(
+                pr.fraction,
+                format!(
+                    "{}: t = {:.0} s, E_r = {:.2e}",
+                    pr.stage, pr.time_s, pr.value
+                ),
+            );
         },
     )?;
     let r = &s.report;
@@ -234,7 +236,7 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
         efold_s: p.pull.efold_s * p.rate_factor,
         ..p.pull
     };
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     // A paper pull runs for an hour or more: it checkpoints like the settles, and a rerun after
     // a kill resumes (the checkpoint lives under this stage key's scratch folder).
     let mut sink = FileCheckpoints::new(input, PULL_CHECKPOINT);
@@ -248,12 +250,10 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
         |cp| cp.sim.time_s - state.time_s,
     );
     let rec = pull_resumable(&state, &options, resume, &mut sink, &mut |pr| {
-        input.progress.set_position((pr.fraction * 1000.0) as u64);
-        input.progress.set_message(format!(
-            "t = {:.0} s, rise = {:.1} mm",
-            pr.time_s,
-            pr.value * 1e3
-        ));
+        input.progress.show_fraction(
+            pr.fraction,
+            format!("t = {:.0} s, rise = {:.1} mm", pr.time_s, pr.value * 1e3),
+        );
     })?;
     if !rec.out {
         input

@@ -139,7 +139,7 @@ pub(super) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         form: FormOptions,
     }
     let p: P = input.params()?;
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     let mut sink = FileCheckpoints::new(input, FORM_CHECKPOINT);
     let resume = sink.resume(
         input,
@@ -161,10 +161,10 @@ pub(super) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         resume,
         &mut sink,
         &mut |pr| {
-            input.progress.set_position((pr.fraction * 1000.0) as u64);
-            input
-                .progress
-                .set_message(format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value));
+            input.progress.show_fraction(
+                pr.fraction,
+                format!("t = {:.0} s, E_r = {:.2e}", pr.time_s, pr.value),
+            );
         },
     )?;
     if !a.report.settled {
@@ -213,7 +213,7 @@ pub(super) fn spin_stage(input: &StageInput) -> Result<Outputs> {
             a.report.reason
         ));
     }
-    input.progress.set_length(1000);
+    input.progress.set_length(crate::dag::FRACTION_STEPS);
     let mut sink = FileCheckpoints::new(input, SPIN_CHECKPOINT);
     let resume = sink.resume(
         input,
@@ -221,11 +221,10 @@ pub(super) fn spin_stage(input: &StageInput) -> Result<Outputs> {
         |cp| cp.sim.time_s,
     );
     let rec = spin_up(&a, p.bond_number, &p.spin, resume, &mut sink, &mut |pr| {
-        input.progress.set_position((pr.fraction * 1000.0) as u64);
-        input.progress.set_message(format!(
-            "t = {:.0} s, imposed ω = {:.2} ω_sph",
-            pr.time_s, pr.value
-        ));
+        input.progress.show_fraction(
+            pr.fraction,
+            format!("t = {:.0} s, imposed ω = {:.2} ω_sph", pr.time_s, pr.value),
+        );
     })?;
     let w = a.omega_sph_rad_s;
     // Relaxation (`HoldEnd::relaxed`), counted over the holds before the failure check.
