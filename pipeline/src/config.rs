@@ -1201,18 +1201,18 @@ impl ProfileConfig {
                 ),
             );
         }
-        // drysettle and dry_relaxed start from the control's packing: same system, and seeds the
-        // control runs.
-        let needs_control = pr
-            .readings
-            .iter()
-            .any(|r| r == "drysettle" || r == "dry_relaxed");
+        // The dry readings start from the control's packing: same system, and seeds the control
+        // runs.
+        let needs_control = pr.readings.iter().any(|r| {
+            crate::stages::bridges::Variant::protocol_reading(pr, r)
+                .is_some_and(|v| v.starts_from_control())
+        });
         if pr.enabled && needs_control {
             if pr.system != b.control {
                 c.fail(
                     "bridges.protocol.system",
                     format!(
-                        "is `{}`; the drysettle and dry_relaxed readings start from the non-cohesive control's packing, so it must be bridges.control (`{}`)",
+                        "is `{}`; the dry readings (drysettle, dry_relaxed, drysettle+…) start from the non-cohesive control's packing, so it must be bridges.control (`{}`)",
                         pr.system, b.control
                     ),
                 );

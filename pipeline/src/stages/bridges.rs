@@ -63,6 +63,35 @@ pub enum Variant {
     LinearRamp,
     /// `[bridges.protocol]`: settled with cohesion ramped from 0 to C_s over this long (`.cramp<s>`).
     CohesionRamp(f64),
+    /// `[bridges.protocol]` combinations: the non-cohesive control's packing (as `DrySettle`),
+    /// pulled with one of the pull-side readings as well (`.drysettle.caprep`,
+    /// `.drysettle.linramp`, `.drysettle.ramp<f>`). Dry settling gives the paper's radius but a
+    /// neck 5× too strong; these ask whether the pull-side choices weaken that neck.
+    DrySettleWith(PullChange),
+}
+
+/// A change a run makes to the pull alone, on a packing settled without it (see
+/// [`Variant::DrySettleWith`]). A dry packing settled with either friction cap is the same (with
+/// no cohesion the two caps give the same bits), so `RepulsiveCap` here is the `repulsive_cap`
+/// reading's "settled and pulled with it".
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PullChange {
+    /// The pull's friction cap `repulsive` (`.caprep`).
+    RepulsiveCap,
+    /// "+10 % every 5 s" as 10 % of the first pull per step (`.linramp`).
+    LinearRamp,
+    /// The ramp's interval and time guard × this (`.ramp<f>`).
+    SlowRamp(f64),
+}
+
+impl PullChange {
+    fn suffix(self) -> String {
+        match self {
+            PullChange::RepulsiveCap => "caprep".into(),
+            PullChange::LinearRamp => "linramp".into(),
+            PullChange::SlowRamp(f) => format!("ramp{f}"),
+        }
+    }
 }
 
 impl Variant {
@@ -77,12 +106,17 @@ impl Variant {
             "boulders_1m_radius" => Some(Variant::BoulderRadius(1.0)),
             "linear_ramp" => Some(Variant::LinearRamp),
             "cohesion_ramp" => Some(Variant::CohesionRamp(p.cohesion_ramp_s)),
+            "drysettle+repulsive_cap" => Some(Variant::DrySettleWith(PullChange::RepulsiveCap)),
+            "drysettle+linear_ramp" => Some(Variant::DrySettleWith(PullChange::LinearRamp)),
+            "drysettle+slow_ramp" => Some(Variant::DrySettleWith(PullChange::SlowRamp(
+                ramp_interval_factor,
+            ))),
             _ => None,
         }
     }
 
     /// Every reading name `protocol_reading` knows, for error messages.
-    pub const PROTOCOL_READINGS: [&'static str; 7] = [
+    pub const PROTOCOL_READINGS: [&'static str; 10] = [
         "repulsive_cap",
         "drysettle",
         "dry_relaxed",
@@ -90,7 +124,30 @@ impl Variant {
         "boulders_1m_radius",
         "linear_ramp",
         "cohesion_ramp",
+        "drysettle+repulsive_cap",
+        "drysettle+linear_ramp",
+        "drysettle+slow_ramp",
     ];
+
+    /// Whether the run starts from the non-cohesive control's settled packing (so the protocol
+    /// study must run on the control system and its seeds).
+    pub fn starts_from_control(self) -> bool {
+        matches!(
+            self,
+            Variant::DrySettle | Variant::DryRelaxed | Variant::DrySettleWith(_)
+        )
+    }
+
+    /// The change this run makes to the pull of its packing, if any.
+    fn pull_change(self) -> Option<PullChange> {
+        match self {
+            Variant::RepulsiveCap => None, // settled with the cap too: its contact parameters
+            Variant::SlowRamp(f) => Some(PullChange::SlowRamp(f)),
+            Variant::LinearRamp => Some(PullChange::LinearRamp),
+            Variant::DrySettleWith(c) => Some(c),
+            _ => None,
+        }
+    }
 }
 
 impl Run {
@@ -128,6 +185,7 @@ impl Run {
             Variant::BoulderRadius(r) => format!("{base}.rb{r}"),
             Variant::LinearRamp => format!("{base}.linramp"),
             Variant::CohesionRamp(t) => format!("{base}.cramp{t}"),
+            Variant::DrySettleWith(c) => format!("{base}.drysettle.{}", c.suffix()),
         }
     }
 
@@ -141,7 +199,9 @@ impl Run {
     /// variant settles with its own contact parameters or gravity.
     pub fn settled_as(&self) -> Run {
         match self.variant {
-            Variant::DrySettle => Run::new(&self.system, 0.0, false, self.seed),
+            Variant::DrySettle | Variant::DrySettleWith(_) => {
+                Run::new(&self.system, 0.0, false, self.seed)
+            }
             Variant::Mu(_) | Variant::SlowRamp(_) | Variant::LinearRamp => {
                 self.clone().with(Variant::Base).settled_as()
             }
@@ -172,7 +232,8 @@ impl Run {
             | Variant::DryRelaxed
             | Variant::BoulderRadius(_)
             | Variant::LinearRamp
-            | Variant::CohesionRamp(_) => {}
+            | Variant::CohesionRamp(_)
+            | Variant::DrySettleWith(_) => {}
         }
         c
     }
@@ -378,11 +439,13 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             Variant::Mu(m) => Some(m),
             _ => None,
         };
-        let ramp = match run.variant {
-            Variant::SlowRamp(f) => Some(f),
+        let change = run.variant.pull_change();
+        let ramp = match change {
+            Some(PullChange::SlowRamp(f)) => Some(f),
             _ => None,
         };
-        let linear = run.variant == Variant::LinearRamp;
+        let linear = change == Some(PullChange::LinearRamp);
+        let repulsive = change == Some(PullChange::RepulsiveCap);
         stages.push(
             Stage::new(
                 pull_id.clone(),
@@ -398,6 +461,9 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                     }
                     if linear {
                         p["pull"]["ramp"] = json!("linear");
+                    }
+                    if repulsive {
+                        p["friction_cap"] = json!(rubble_dem::FrictionCap::Repulsive);
                     }
                     p
                 },
@@ -617,6 +683,9 @@ pub(super) fn pull_stage(input: &StageInput) -> Result<Outputs> {
         /// The ramp's interval and time guard × this (a `.ramp` run).
         #[serde(default)]
         ramp_interval_factor: Option<f64>,
+        /// The friction cap for the pull, replacing the settled packing's (`.drysettle.caprep`).
+        #[serde(default)]
+        friction_cap: Option<rubble_dem::FrictionCap>,
     }
     let mut p: P = input.params()?;
     if let Some(f) = p.ramp_interval_factor {
@@ -634,6 +703,9 @@ pub(super) fn pull_stage(input: &StageInput) -> Result<Outputs> {
     )?)?;
     if let Some(mu) = p.mu {
         state.params.mu = mu;
+    }
+    if let Some(cap) = p.friction_cap {
+        state.params.friction_cap = cap;
     }
     input.progress.set_length(crate::dag::FRACTION_STEPS);
     if !state.report.settled {
@@ -1609,6 +1681,54 @@ mod tests {
                 .filter(|s| s.id.starts_with("pull.") && !s.id.contains(".mu"))
             {
                 assert!((s.params)(&config).get("mu").is_none(), "{}", s.id);
+            }
+        }
+    }
+
+    /// Every reading name the config accepts builds a run, and the combinations pull the
+    /// control's dry packing with exactly their one pull-side change; no other pull names a
+    /// friction cap, so the other pulls keep their cache keys.
+    #[test]
+    fn combined_readings_pull_the_dry_packing_with_their_pull_change() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        for profile in ["quick", "paper"] {
+            let config = Config::load(&root, profile).unwrap();
+            let pr = &config.profile.bridges.protocol;
+            for name in Variant::PROTOCOL_READINGS {
+                assert!(
+                    Variant::protocol_reading(pr, name).is_some(),
+                    "{name} is listed but builds no run"
+                );
+            }
+            let st = stages(&config).unwrap();
+            let params = |id: &str| {
+                let s = st
+                    .iter()
+                    .find(|s| s.id == id)
+                    .unwrap_or_else(|| panic!("{profile}: no {id}"));
+                assert_eq!(s.deps, ["settle.L1_2-3.dry.s1"], "{id}");
+                (s.params)(&config)
+            };
+            let cap = params("pull.L1_2-3.cs1.s1.drysettle.caprep");
+            assert_eq!(cap["friction_cap"], "repulsive");
+            assert!(cap.get("ramp_interval_factor").is_none());
+            assert_eq!(cap["pull"], params("pull.L1_2-3.cs1.s1.drysettle")["pull"]);
+            let lin = params("pull.L1_2-3.cs1.s1.drysettle.linramp");
+            assert_eq!(lin["pull"]["ramp"], "linear");
+            assert!(lin.get("friction_cap").is_none());
+            let f = pr.ramp_interval_factor;
+            let slow = params(&format!("pull.L1_2-3.cs1.s1.drysettle.ramp{f}"));
+            assert_eq!(slow["ramp_interval_factor"].as_f64(), Some(f));
+            assert!(slow.get("friction_cap").is_none());
+            for s in st
+                .iter()
+                .filter(|s| s.id.starts_with("pull.") && !s.id.ends_with(".caprep"))
+            {
+                assert!(
+                    (s.params)(&config).get("friction_cap").is_none(),
+                    "{}",
+                    s.id
+                );
             }
         }
     }

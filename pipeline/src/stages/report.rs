@@ -1191,7 +1191,7 @@ fn protocol_section(
         md,
         "## Which reading of the set-up gives the paper's bridges? (issue 31)\n"
     )?;
-    writeln!(md, "System {} over seeds {} ({sim_source}). Each row changes one choice from the base (settled cohesive, friction cap `adhesive_net`, contact-only van der Waals, +10 % every 5 s, 0.5 m boulders); configs/profiles/*.toml `[bridges.protocol]` says why each reading is plausible. A cell is `mean ± sd` and ✓ where the paper's value lies within its printed precision plus the seeds' spread (the rule of the table above), ✗ where not, `?` where that band is wider than the value. Slow ramp: the interval × {}.\n",
+    writeln!(md, "System {} over seeds {} ({sim_source}). Each row changes one choice from the base, a combination `a+b` two (settled cohesive, friction cap `adhesive_net`, contact-only van der Waals, +10 % every 5 s, 0.5 m boulders); configs/profiles/*.toml `[bridges.protocol]` says why each reading is plausible. A cell is `mean ± sd` and ✓ where the paper's value lies within its printed precision plus the seeds' spread (the rule of the table above), ✗ where not, `?` where that band is wider than the value. Slow ramp: the interval × {}.\n",
         pr["system"].as_str().unwrap_or("?"), pr["seeds"], pr["ramp_interval_factor"])?;
     // (column title, stats key, expected row, scale to the printed unit)
     let columns: [(&str, &str, &str, f64); 7] = [
