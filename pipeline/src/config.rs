@@ -212,6 +212,11 @@ pub struct AccuracyPile {
     pub energy_ratio: Vec<f64>,
     /// Other aggregate sizes (the paper's 2000 against the small one).
     pub n_boulders_axis: Vec<usize>,
+    /// `[rubble_pile.spin] hold_s` multiplied by each factor: whether the holds are long enough
+    /// that the failure spin is not set by the spin-up's rate (issue 28: the body must relax
+    /// between kicks).
+    #[serde(default)]
+    pub hold_factors: Vec<f64>,
 }
 
 /// The analytic side: Carlson's R_D at several stopping tolerances, and the log-Simpson quadrature
@@ -1082,6 +1087,9 @@ impl AccuracyConfig {
         }
         for &e in &p.energy_ratio {
             c.above_at_most("accuracy.pile.energy_ratio", e, 0.0, 1.0, "E_r threshold");
+        }
+        for &f in &p.hold_factors {
+            c.positive("accuracy.pile.hold_factors", f);
         }
         c.non_negative("accuracy.pile.bond_number", p.bond_number);
         for &n in std::iter::once(&p.n_boulders).chain(&p.n_boulders_axis) {

@@ -3,7 +3,7 @@
 //! One knob at a time, on one cheap bridge (`[bridges.gravity_check].system`, seed
 //! `[accuracy.bridge].seed`) and on one small aggregate spun up at one Bond number, each run
 //! compared with the *finest value of its own axis* (more steps per contact, exact gravity, the
-//! stiffest k_n, the most grains, the lowest E_r; for the Verlet skin, which must change no bit,
+//! stiffest k_n, the most grains, the lowest E_r, the longest hold between spin kicks; for the Verlet skin, which must change no bit,
 //! the profile's own value). The profile's base run is a point on every axis. A finest run of every
 //! knob at once would cost the product of the axes' extra costs (at paper fidelity ~4× steps × exact
 //! gravity ≈ 30× a base run), so each axis has its own reference; the report says so.
@@ -169,6 +169,7 @@ struct PileKnobs {
     energy_ratio: Option<f64>,
     n_boulders: Option<usize>,
     seed: Option<u64>,
+    hold_factor: Option<f64>,
 }
 
 fn pile_label(k: &PileKnobs) -> String {
@@ -194,6 +195,9 @@ fn pile_label(k: &PileKnobs) -> String {
     }
     if let Some(s) = k.seed {
         parts.push(format!("s{s}"));
+    }
+    if let Some(f) = k.hold_factor {
+        parts.push(format!("hold{f}"));
     }
     if parts.is_empty() {
         "base".into()
@@ -222,9 +226,13 @@ fn pile_params(c: &Config, k: &PileKnobs) -> (Value, Value) {
         form.energy_ratio_threshold = e;
     }
     let seed = k.seed.unwrap_or(a.seed);
+    let mut spin = rp.spin.clone();
+    if let Some(f) = k.hold_factor {
+        spin.hold_s *= f;
+    }
     (
         json!({"seed": seed, "aggregate": aggregate, "contact": contact, "gravity": gravity, "form": form}),
-        json!({"bond_number": a.bond_number, "spin": rp.spin}),
+        json!({"bond_number": a.bond_number, "spin": spin}),
     )
 }
 
@@ -273,8 +281,16 @@ fn add_run(
         prep_version,
         crate::cache::canonical_json(&prep_p),
     );
+    // A run that changes only the second stage (the hold axis) shares the first stage of the
+    // run it varies, whether that one is the profile's or the study's own.
+    let same_new_prep = new.iter().find(|s| {
+        s.id.starts_with(&format!("acc_{prep_kind}."))
+            && s.version == prep_version
+            && crate::cache::canonical_json(&(s.params)(config)) == pkey.2
+    });
     let prep_id = match existing.prep.get(&pkey) {
         Some(id) => id.clone(),
+        None if same_new_prep.is_some() => same_new_prep.unwrap().id.clone(),
         None => {
             let id = format!("acc_{prep_kind}.{label}");
             if !new.iter().any(|s| s.id == id) {
@@ -314,7 +330,6 @@ fn add_run(
             id
         }
     };
-    let _ = config;
     (prep_id, run_id)
 }
 
@@ -560,6 +575,7 @@ fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
                 -rp.form.energy_ratio_threshold.log10(),
             ),
             ("n_boulders", json!(a.n_boulders), a.n_boulders as f64),
+            ("hold_s", json!(rp.spin.hold_s), rp.spin.hold_s),
             ("combined", json!("profile"), 1.0),
         ] {
             push(axis, v, f, base.clone(), &mut pruns);
@@ -620,6 +636,19 @@ fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
                 n as f64,
                 PileKnobs {
                     n_boulders: Some(n),
+                    ..base.clone()
+                },
+                &mut pruns,
+            );
+        }
+        for &f in &a.hold_factors {
+            let hold_s = rp.spin.hold_s * f;
+            push(
+                "hold_s",
+                json!(hold_s),
+                hold_s,
+                PileKnobs {
+                    hold_factor: Some(f),
                     ..base.clone()
                 },
                 &mut pruns,
@@ -1268,6 +1297,37 @@ mod tests {
         assert_eq!(base.prep, "aggregate.s1");
     }
 
+    /// The hold axis changes only the spin-up: it shares the base run's aggregate (the profile's
+    /// or the study's own) and its spin parameters differ from the base's by hold_s alone.
+    #[test]
+    fn a_longer_hold_spins_up_the_base_aggregate() {
+        for profile in ["quick", "paper"] {
+            let c = config(profile);
+            let mut st = bridges::stages(&c).unwrap();
+            st.extend(rubble_pile::stages(&c));
+            let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
+            let base = pruns.iter().find(|r| r.label == "base").unwrap();
+            let f = c.profile.accuracy.pile.hold_factors[0];
+            let hold = pruns
+                .iter()
+                .find(|r| r.axis == "hold_s" && r.label != "base")
+                .unwrap_or_else(|| panic!("{profile}: no hold run"));
+            assert_eq!(hold.prep, base.prep, "{profile}");
+            assert_ne!(hold.run, base.run, "{profile}");
+            let k = PileKnobs {
+                hold_factor: Some(f),
+                ..Default::default()
+            };
+            let (a0, s0) = pile_params(&c, &PileKnobs::default());
+            let (a1, mut s1) = pile_params(&c, &k);
+            assert_eq!(a0, a1);
+            let h0 = s0["spin"]["hold_s"].as_f64().unwrap();
+            assert_eq!(s1["spin"]["hold_s"].as_f64(), Some(h0 * f));
+            s1["spin"]["hold_s"] = json!(h0);
+            assert_eq!(s0, s1);
+        }
+    }
+
     #[test]
     fn a_knob_changes_exactly_its_parameter() {
         let c = config("paper");
@@ -1319,7 +1379,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         md,
         "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n"
     )?;
-    writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is each run's wall time (its two stages, as the cache recorded them, one thread each) over the profile run's; the step ratio (deterministic, from the preparation's step count) says how much of it is work. Wall times come from the runs that made the cache entries: in one `make paper` they share a machine and its load, entries imported from another machine do not.\n")?;
+    writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r, the longest hold between spin kicks; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is each run's wall time (its two stages, as the cache recorded them, one thread each) over the profile run's; the step ratio (deterministic, from the preparation's step count) says how much of it is work. Wall times come from the runs that made the cache entries: in one `make paper` they share a machine and its load, entries imported from another machine do not.\n")?;
     for (study, what, system) in [
         (
             "bridge",
@@ -1342,7 +1402,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             .unwrap_or_default();
         writeln!(md, "### {what} ({system}, profile `{profile}`)\n")?;
         let mut head =
-            "| axis | run | settled | wall [s] | × profile | steps × profile |".to_string();
+            "| axis | run | settled | wall [s] | × profile | preparation steps × profile |".to_string();
         let mut rule = "|---|---|---|---|---|---|".to_string();
         for n in &names {
             head.push_str(&format!(" {n} |"));
