@@ -1402,7 +1402,8 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             .unwrap_or_default();
         writeln!(md, "### {what} ({system}, profile `{profile}`)\n")?;
         let mut head =
-            "| axis | run | settled | wall [s] | × profile | preparation steps × profile |".to_string();
+            "| axis | run | settled | wall [s] | × profile | preparation steps × profile |"
+                .to_string();
         let mut rule = "|---|---|---|---|---|---|".to_string();
         for n in &names {
             head.push_str(&format!(" {n} |"));

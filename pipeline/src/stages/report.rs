@@ -1074,8 +1074,8 @@ fn rubble_pile_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
     writeln!(md, "\nThe simulated reference weight is **{:.3}×** the printed table's 24.83 N: the table's r̄_p column scales as 1/W.\n", t["simulated_over_printed_weight"].as_f64().unwrap_or(f64::NAN))?;
 
     writeln!(md, "### Spin-up to failure\n")?;
-    writeln!(md, "Failure is the first hold end at which a stated criterion holds (a best-fit semi-axis of the largest piece moved by the configured fraction, mass left the largest piece, or a second large piece formed); the mode is read off that hold and the next ones (tensile fission if the body broke into large pieces, else reshaping, else shedding). The failure spin is the spin the kicks had imposed, known to one kick. Relaxed holds: the motion left relative to the rigid rotation at a hold's end carries less than 1e-6 of the rotation's kinetic energy. Drucker–Prager: σ_Y = F_c / A_eff (Eq. net-cohesion) for the mean simulated ellipsoid and bulk density, the paper's conservative φ = 90° limit and the elongate limit at φ = atan μ.\n")?;
-    writeln!(md, "| B | F_c [N] | failure spin / ω_sph | last stable / ω_sph | modes (reshaping / shedding / fission) | axis change before → at failure | relaxed holds | largest KE_rel / E_rot before failure | DP φ = 90° | DP φ = atan μ |\n|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(md, "Failure is the first hold end at which a stated criterion holds (a best-fit semi-axis of the largest piece moved by the configured fraction, mass left the largest piece, or a second large piece formed); the mode is read off that hold and the next ones (tensile fission if the body broke into large pieces, else reshaping, else shedding). The failure spin is the spin the kicks had imposed, known to one kick. Relaxed holds: the motion left relative to the rigid rotation at a hold's end carries less than 1e-6 of the rotation's kinetic energy (the settles' E_r threshold); the next column gives that ratio's spread over the holds before failure, which shows how close the holds come where they do not meet it. A ratio that grows from kick to kick while the axes drift is the body creeping towards failure, not a hold too short to settle; the accuracy study's hold axis (the hold doubled) tests which, by whether the failure spin moves. Drucker–Prager: σ_Y = F_c / A_eff (Eq. net-cohesion) for the mean simulated ellipsoid and bulk density, the paper's conservative φ = 90° limit and the elongate limit at φ = atan μ.\n")?;
+    writeln!(md, "| B | F_c [N] | failure spin / ω_sph | last stable / ω_sph | modes (reshaping / shedding / fission) | axis change before → at failure | relaxed holds | KE_rel / E_rot at the holds' ends before failure: smallest / median / largest | DP φ = 90° | DP φ = atan μ |\n|---|---|---|---|---|---|---|---|---|---|")?;
     for row in r["spin"].as_array().into_iter().flatten() {
         let m = &row["modes"];
         writeln!(
@@ -1092,7 +1092,12 @@ fn rubble_pile_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
             ens(row, "/axis_change_at_failure", 100.0),
             row["relaxed_holds"].as_f64().unwrap_or(f64::NAN),
             row["stable_holds"].as_f64().unwrap_or(f64::NAN),
-            sig(row["max_relaxation_ratio"].as_f64().unwrap_or(f64::NAN)),
+            format!(
+                "{} / {} / {}",
+                sig(row["min_relaxation_ratio"].as_f64().unwrap_or(f64::NAN)),
+                sig(row["median_relaxation_ratio"].as_f64().unwrap_or(f64::NAN)),
+                sig(row["max_relaxation_ratio"].as_f64().unwrap_or(f64::NAN))
+            ),
             sig(row["dp_conservative_omega_over_omega_sph"]
                 .as_f64()
                 .unwrap_or(f64::NAN)),

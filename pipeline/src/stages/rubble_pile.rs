@@ -69,7 +69,8 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     }
     let mut summary = Stage::new(
         "rubble_pile",
-        1,
+        // v2: the spread of the holds' relaxation ratios (smallest, median, largest).
+        2,
         "§4.4.2: aggregates, Table 1 from the body, failure spins and modes, Drucker–Prager",
         |c: &Config| {
             let r = &c.profile.rubble_pile;
@@ -436,6 +437,28 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             .filter_map(|v| v.pointer("/failure/mode").and_then(Value::as_str))
             .map(String::from)
             .collect();
+        // Every stable hold's KE_rel / E_rot over the seeds, read off the spin-ups' records (the
+        // spin-up stage keeps only the largest): how far from relaxed the holds end.
+        let mut hold_ratios = vec![];
+        for &s in &p.seeds {
+            let rec: rubble_experiments::rubble_pile::SpinRecord =
+                input.upstream_json(&spinup_id(b, s), "record.json")?;
+            let stable = rec
+                .failure
+                .as_ref()
+                .map_or(rec.holds.len(), |f| f.step as usize);
+            hold_ratios.extend(
+                rec.holds[..stable]
+                    .iter()
+                    .map(|h| h.ke_rel_end_j / h.rotation_energy_j.max(f64::MIN_POSITIVE)),
+            );
+        }
+        hold_ratios.sort_by(f64::total_cmp);
+        let median_ratio = match hold_ratios.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => hold_ratios[n / 2],
+            n => 0.5 * (hold_ratios[n / 2 - 1] + hold_ratios[n / 2]),
+        };
         let pick = |ptr: &str| -> Vec<f64> {
             runs.iter()
                 .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
@@ -456,6 +479,8 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             "relaxed_holds": pick("/relaxed_holds").iter().sum::<f64>(),
             "stable_holds": pick("/stable_holds").iter().sum::<f64>(),
             "max_relaxation_ratio": pick("/max_relaxation_ratio").iter().cloned().fold(0.0, f64::max),
+            "min_relaxation_ratio": hold_ratios.first(),
+            "median_relaxation_ratio": (!hold_ratios.is_empty()).then_some(median_ratio),
             "dp_conservative_omega_over_omega_sph": dp(b, FailureModel::Conservative, 90.0)?,
             "dp_elongate_phi_mu_omega_over_omega_sph": dp(b, FailureModel::Elongate, phi_mu)?,
         }));
