@@ -1495,8 +1495,27 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             } else {
                 ", above √2 (beyond what another seed gives)"
             };
+            // A run that ended on its settle guard compares where the guard cut it, not a
+            // settled packing: say so where the profile's run or the axis's reference did.
+            let unsettled = |reference: bool| {
+                v[study]["rows"].as_array().into_iter().flatten().any(|r| {
+                    r["axis"] == p.axis.as_str()
+                        && (if reference {
+                            r["is_reference"] == true
+                        } else {
+                            r["label"] == p.label.as_str()
+                        })
+                        && r["settled"] == false
+                })
+            };
+            let guard = match (unsettled(false), unsettled(true)) {
+                (true, true) => " — the profile's run and the reference both ended on the settle guard, not settled, so this compares two unsettled packings",
+                (true, false) => " — the profile's run ended on the settle guard, not settled, so its error is partly the guard's",
+                (false, true) => " — the reference ended on the settle guard, not settled",
+                (false, false) => "",
+            };
             verdicts.push(format!(
-                "{}: RMS error / spread {:.2}, {place}{noise}",
+                "{}: RMS error / spread {:.2}, {place}{noise}{guard}",
                 p.axis.replace('_', " "),
                 p.error
             ));
