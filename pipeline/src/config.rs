@@ -157,6 +157,19 @@ pub struct AccuracyConfig {
     pub bridge: AccuracyBridge,
     pub pile: AccuracyPile,
     pub analytic: AccuracyAnalytic,
+    pub timing: AccuracyTiming,
+}
+
+/// How the `accuracy` stage measures each run's cost in its own process (issue 29: every knob's
+/// cost a ratio from the same run): each run's simulation is rebuilt from its own end state and
+/// stepped `min_steps` (rounded up to whole gravity refresh periods), the runs in turn, forwards
+/// then backwards, `repeats` times; the median time per step × the run's total step count is its
+/// cost.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccuracyTiming {
+    pub min_steps: u64,
+    pub repeats: usize,
 }
 
 /// The bridge axes. Each lists the values besides the profile's own (the base run, which is on
@@ -1134,6 +1147,22 @@ impl AccuracyConfig {
             c.fail(
                 "accuracy.analytic.timing_calls",
                 format!("is {}; must be in 1..=10 000 000", a.timing_calls),
+            );
+        }
+        let t = &self.timing;
+        if !(1..=1_000_000).contains(&t.min_steps) {
+            c.fail(
+                "accuracy.timing.min_steps",
+                format!("is {}; must be in 1..=1 000 000 steps", t.min_steps),
+            );
+        }
+        if !(1..=99).contains(&t.repeats) || t.repeats % 2 == 0 {
+            c.fail(
+                "accuracy.timing.repeats",
+                format!(
+                    "is {}; must be odd (the median is one measurement) and in 1..=99",
+                    t.repeats
+                ),
             );
         }
     }

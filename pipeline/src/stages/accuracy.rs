@@ -11,8 +11,10 @@
 //! Each run is an ordinary settle + pull (bridge) or aggregate + spin-up (pile) stage, cached and
 //! resumable like any other; a run whose parameters equal an existing stage's (the base seed, the
 //! gravity check's `.gref` and `.glarge`, the sensitivity's `.kn`, the paper aggregate) *is* that
-//! stage. The errors are deterministic and go to `values.json` (snapshot-pinned); the wall times
-//! come from the cache entries (`StageInput::upstream_elapsed_s`) and go only to `timing.json`.
+//! stage. The errors are deterministic and go to `values.json` (snapshot-pinned). The costs go
+//! only to `timing.json`: each run's step count × its time per step, measured in this stage's own
+//! process on the run's own end state (`[accuracy.timing]`), so every ratio compares runs under
+//! one load; the wall times the cache recorded for the runs' stages ride along for comparison.
 
 use super::bridges::{self, Run};
 use super::figures::emit;
@@ -694,6 +696,7 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
         "pile_bond_number": acc.pile.bond_number,
         "pile_kick_over_omega_sph": config.profile.rubble_pile.spin.step_over_omega_sph,
         "analytic": acc.analytic,
+        "timing": acc.timing,
         "size_distribution": {"largest_radius_m": config.paper.size_distribution.largest_radius_m,
                               "smallest_radii_m": config.paper.size_distribution.smallest_radii_m},
     });
@@ -701,7 +704,7 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
         Stage::new(
             "accuracy",
             1,
-            "issue 29: error of every headline number against wall time, one knob at a time",
+            "issue 29: error of every headline number against its cost in time, one knob at a time",
             move |_: &Config| params.clone(),
             accuracy_stage,
         )
@@ -711,7 +714,7 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
         Stage::new(
             "fig_accuracy",
             1,
-            "error against wall time (log–log) per knob, with the Pareto front",
+            "error against cost in time (log–log) per knob, with the Pareto front",
             |c: &Config| json!({"figures": c.paper.figures}),
             fig_accuracy,
         )
@@ -730,6 +733,7 @@ struct StudyParams {
     pile_bond_number: f64,
     pile_kick_over_omega_sph: f64,
     analytic: crate::config::AccuracyAnalytic,
+    timing: crate::config::AccuracyTiming,
     size_distribution: SizeParams,
 }
 
@@ -818,6 +822,7 @@ fn study(
     runs: &[AccRun],
     spread_runs: &[AccRun],
     bridge: bool,
+    timing: &crate::config::AccuracyTiming,
 ) -> Result<(Value, Value)> {
     let mut q = vec![];
     for r in runs {
@@ -833,12 +838,14 @@ fn study(
         .position(|r| r.axis != "seed")
         .context("no base run")?;
     let mut rows = vec![];
-    let mut timing = vec![];
+    let mut timing_rows = vec![];
     let wall = |r: &AccRun| -> Option<f64> {
         Some(input.upstream_elapsed_s.get(&r.prep)? + input.upstream_elapsed_s.get(&r.run)?)
     };
     let base_wall = wall(&runs[base]);
     let base_steps = prep_steps(input, &runs[base]);
+    let costs = same_run_costs(input, runs, bridge, timing)?;
+    let base_cost = costs[base].cost_s;
     let mut axes: Vec<&str> = vec![];
     for r in runs {
         if !axes.contains(&r.axis.as_str()) {
@@ -901,10 +908,14 @@ fn study(
                 },
             }));
             let w = wall(r);
-            timing.push(json!({
+            let c = &costs[i];
+            timing_rows.push(json!({
                 "axis": axis, "label": r.label,
-                "wall_s": w,
-                "wall_over_profile": match (w, base_wall) { (Some(w), Some(b)) if b > 0.0 => Some(w / b), _ => None },
+                "cost_s": c.cost_s,
+                "cost_over_profile": match (c.cost_s, base_cost) { (Some(x), Some(b)) if b > 0.0 => Some(x / b), _ => None },
+                "s_per_step": c.s_per_step, "timed_steps": c.timed_steps, "total_steps": c.total_steps,
+                "recorded_wall_s": w,
+                "recorded_wall_over_profile": match (w, base_wall) { (Some(w), Some(b)) if b > 0.0 => Some(w / b), _ => None },
             }));
         }
     }
@@ -915,8 +926,123 @@ fn study(
         .collect();
     Ok((
         json!({"rows": rows, "spread": spread, "spread_runs": spread_rows}),
-        Value::Array(timing),
+        Value::Array(timing_rows),
     ))
+}
+
+/// One run's cost, measured in this process (see `[accuracy.timing]`).
+struct Cost {
+    s_per_step: Option<f64>,
+    timed_steps: Option<u64>,
+    /// Preparation and measuring steps (deterministic).
+    total_steps: Option<u64>,
+    /// `total_steps` × `s_per_step`.
+    cost_s: Option<f64>,
+}
+
+/// The measuring stage's step count: its end time over its step (both in its `record.json`).
+fn run_steps(input: &StageInput, r: &AccRun) -> Option<u64> {
+    #[derive(Deserialize)]
+    struct End {
+        end_time_s: f64,
+        dt_s: f64,
+    }
+    let e: End = serde_json::from_slice(input.upstream_file(&r.run, "record.json").ok()?).ok()?;
+    (e.dt_s > 0.0).then(|| (e.end_time_s / e.dt_s).round() as u64)
+}
+
+/// Every run's cost from the same process: each run's own end state (the settled packing or the
+/// formed aggregate) rebuilt with its own settings and stepped, the runs in turn, forwards then
+/// backwards, `repeats` times; the median time per step, times the run's steps. A run that
+/// shares both stages with an earlier one is timed once. Only `timing.json` carries the result.
+fn same_run_costs(
+    input: &StageInput,
+    runs: &[AccRun],
+    bridge: bool,
+    timing: &crate::config::AccuracyTiming,
+) -> Result<Vec<Cost>> {
+    enum Timed {
+        Bridge(rubble_experiments::bridge::SettledState, f64),
+        Pile(rubble_experiments::rubble_pile::Aggregate, f64),
+    }
+    #[derive(Deserialize)]
+    struct Cs {
+        cs: f64,
+    }
+    #[derive(Deserialize)]
+    struct Bond {
+        bond_number: f64,
+    }
+    // One entry per distinct (prep, run).
+    let mut distinct: Vec<(&str, &str)> = vec![];
+    let slot: Vec<usize> = runs
+        .iter()
+        .map(|r| {
+            let key = (r.prep.as_str(), r.run.as_str());
+            distinct.iter().position(|k| *k == key).unwrap_or_else(|| {
+                distinct.push(key);
+                distinct.len() - 1
+            })
+        })
+        .collect();
+    let mut states = vec![];
+    for (prep, run) in &distinct {
+        let state = input.upstream_file(prep, "state.json")?;
+        states.push(if bridge {
+            let cs: Cs = serde_json::from_slice(input.upstream_file(run, "record.json")?)
+                .with_context(|| format!("`{run}`'s record.json has no cs"))?;
+            Timed::Bridge(
+                rubble_experiments::bridge::SettledState::from_json(std::str::from_utf8(state)?)?,
+                cs.cs,
+            )
+        } else {
+            let b: Bond = input.upstream_json(run, "values.json")?;
+            Timed::Pile(serde_json::from_slice(state)?, b.bond_number)
+        });
+    }
+    let mut per_step: Vec<Vec<f64>> = vec![vec![]; distinct.len()];
+    let mut steps_timed = vec![0u64; distinct.len()];
+    for rep in 0..timing.repeats {
+        let order: Vec<usize> = if rep % 2 == 0 {
+            (0..distinct.len()).collect()
+        } else {
+            (0..distinct.len()).rev().collect()
+        };
+        for k in order {
+            let (n, s) = match &states[k] {
+                Timed::Bridge(st, cs) => {
+                    rubble_experiments::bridge::time_steps(st, *cs, timing.min_steps)?
+                }
+                Timed::Pile(a, b) => {
+                    rubble_experiments::rubble_pile::time_steps(a, *b, timing.min_steps)?
+                }
+            };
+            steps_timed[k] = n;
+            per_step[k].push(s / n as f64);
+        }
+    }
+    Ok(runs
+        .iter()
+        .zip(&slot)
+        .map(|(r, &k)| {
+            let mut t = per_step[k].clone();
+            t.sort_by(f64::total_cmp);
+            let s_per_step = t.get(t.len() / 2).copied();
+            let total = match (prep_steps(input, r), run_steps(input, r)) {
+                (Some(a), Some(b)) => Some(a + b),
+                _ => None,
+            };
+            Cost {
+                s_per_step,
+                timed_steps: Some(steps_timed[k]),
+                total_steps: total,
+                cost_s: match (total, s_per_step) {
+                    (Some(n), Some(s)) => Some(n as f64 * s),
+                    _ => None,
+                },
+            }
+        })
+        .collect())
 }
 
 /// Median wall time of `calls` evaluations of `f`, over 5 repeats \[s per call\].
@@ -1005,12 +1131,12 @@ fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
                             "pile_failure_spin_resolution_over_omega_sph": p.pile_kick_over_omega_sph});
     let mut timing = json!({});
     if !p.bridge_runs.is_empty() {
-        let (v, t) = study(input, &p.bridge_runs, &p.bridge_spread, true)?;
+        let (v, t) = study(input, &p.bridge_runs, &p.bridge_spread, true, &p.timing)?;
         values["bridge"] = v;
         timing["bridge"] = t;
     }
     if !p.pile_runs.is_empty() {
-        let (v, t) = study(input, &p.pile_runs, &p.pile_spread, false)?;
+        let (v, t) = study(input, &p.pile_runs, &p.pile_spread, false, &p.timing)?;
         values["pile"] = v;
         timing["pile"] = t;
     }
@@ -1024,7 +1150,7 @@ fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-/// Points not dominated in (wall time, error): sorted by wall time, each with less error than
+/// Points not dominated in (cost, error): sorted by cost, each with less error than
 /// every faster one.
 pub fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut p: Vec<(f64, f64)> = points
@@ -1048,11 +1174,11 @@ struct Point {
     label: String,
     is_profile: bool,
     is_reference: bool,
-    wall_s: f64,
+    cost_s: f64,
     error: f64,
 }
 
-/// Per study, every run that has both a wall time and an error.
+/// Per study, every run that has both a cost and an error.
 fn points(values: &Value, timing: &Value, study: &str) -> Vec<Point> {
     let rows = values[study]["rows"]
         .as_array()
@@ -1067,7 +1193,7 @@ fn points(values: &Value, timing: &Value, study: &str) -> Vec<Point> {
                 label: r["label"].as_str()?.to_string(),
                 is_profile: r["is_profile"].as_bool().unwrap_or(false),
                 is_reference: r["is_reference"].as_bool().unwrap_or(false),
-                wall_s: t["wall_s"].as_f64()?,
+                cost_s: t["cost_s"].as_f64()?,
                 error: r["rms_error_over_spread"].as_f64()?,
             })
         })
@@ -1095,11 +1221,11 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
     for (study, title) in [
         (
             "bridge",
-            "Bridge: error against wall time per knob (lines: Pareto fronts)",
+            "Bridge: error against cost per knob (lines: Pareto fronts)",
         ),
         (
             "pile",
-            "Aggregate: error against wall time per knob (lines: Pareto fronts)",
+            "Aggregate: error against cost per knob (lines: Pareto fronts)",
         ),
     ] {
         let pts = points(&values, &timing, study);
@@ -1114,8 +1240,8 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
         }
         let (mut x_lo, mut x_hi, mut y_hi) = (f64::INFINITY, 0.0f64, 1.0f64);
         for p in &pts {
-            x_lo = x_lo.min(p.wall_s);
-            x_hi = x_hi.max(p.wall_s);
+            x_lo = x_lo.min(p.cost_s);
+            x_hi = x_hi.max(p.cost_s);
             y_hi = y_hi.max(p.error);
         }
         let clamp = |y: f64| y.max(ERROR_FLOOR);
@@ -1132,7 +1258,7 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
             points: pts
                 .iter()
                 .filter(|p| p.is_reference)
-                .map(|p| (p.wall_s, ERROR_FLOOR))
+                .map(|p| (p.cost_s, ERROR_FLOOR))
                 .collect(),
             color: palette::GUIDE,
             marker_px: 3,
@@ -1147,7 +1273,7 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
                 .filter(|p| &p.axis == axis)
                 .map(|p| {
                     (
-                        p.wall_s,
+                        p.cost_s,
                         if p.is_reference {
                             ERROR_FLOOR
                         } else {
@@ -1161,7 +1287,7 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
                 points: pts
                     .iter()
                     .filter(|p| &p.axis == axis && !p.is_reference)
-                    .map(|p| (p.wall_s, clamp(p.error)))
+                    .map(|p| (p.cost_s, clamp(p.error)))
                     .collect(),
                 color,
                 marker_px: 5,
@@ -1182,14 +1308,14 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
         {
             layers.push(Layer::Marker {
                 label: format!("this profile ({})", input.profile),
-                point: (p.wall_s, clamp(p.error)),
+                point: (p.cost_s, clamp(p.error)),
                 color: palette::HIGHLIGHT,
             });
         }
         for p in pts.iter().filter(|p| p.axis == "combined" && !p.is_profile) {
             layers.push(Layer::Marker {
                 label: format!("combined: {}", p.label),
-                point: (p.wall_s, clamp(p.error)),
+                point: (p.cost_s, clamp(p.error)),
                 color: palette::TUMBLERS,
             });
         }
@@ -1203,7 +1329,7 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
         let fig = Figure {
             title: title.into(),
             x: Axis::log(
-                "Wall time of the run [s]",
+                "Cost of the run [s]: its steps × time per step, measured in one process",
                 decade(x_lo / 1.5, false),
                 decade(x_hi * 1.5, true),
             ),
@@ -1379,7 +1505,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         md,
         "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n"
     )?;
-    writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r, the longest hold between spin kicks; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is each run's wall time (its two stages, as the cache recorded them, one thread each) over the profile run's; the step ratio (deterministic, from the preparation's step count) says how much of it is work. Wall times come from the runs that made the cache entries: in one `make paper` they share a machine and its load, entries imported from another machine do not.\n")?;
+    writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r, the longest hold between spin kicks; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is measured in the `accuracy` stage's own process, so every ratio compares runs under one load: each run's simulation is rebuilt from its own end state with its own settings (contact law, gravity mode and refresh, grain count, skin), stepped in turn with the other runs (forwards, then backwards, several times), and its median time per step × its steps (preparation and measurement, deterministic) is its cost; *× profile* is that over the profile run's. A settled state steps about as fast as a settling one except for neighbour-list rebuilds, so the Verlet skin's cost is the least well caught. *Recorded × profile* is the ratio of the wall times the cache recorded when the runs' stages ran: those ran at different times and loads (or on other machines, for imported entries), so they are context, not the measurement.\n")?;
     for (study, what, system) in [
         (
             "bridge",
@@ -1402,9 +1528,9 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             .unwrap_or_default();
         writeln!(md, "### {what} ({system}, profile `{profile}`)\n")?;
         let mut head =
-            "| axis | run | settled | wall [s] | × profile | preparation steps × profile |"
+            "| axis | run | settled | cost [s] | × profile | recorded × profile | preparation steps × profile |"
                 .to_string();
-        let mut rule = "|---|---|---|---|---|---|".to_string();
+        let mut rule = "|---|---|---|---|---|---|---|".to_string();
         for n in &names {
             head.push_str(&format!(" {n} |"));
             rule.push_str("---|");
@@ -1414,7 +1540,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         writeln!(md, "{head}\n{rule}")?;
         for (r, tm) in rows.iter().zip(&times) {
             let mut line = format!(
-                "| {} | `{}`{}{} | {} | {} | {} | {} |",
+                "| {} | `{}`{}{} | {} | {} | {} | {} | {} |",
                 r["axis"].as_str().unwrap_or("?"),
                 r["label"].as_str().unwrap_or("?"),
                 if r["is_reference"] == true {
@@ -1432,8 +1558,9 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
                     Some(false) => "**no**",
                     None => "—",
                 },
-                num(&tm["wall_s"], 1),
-                num(&tm["wall_over_profile"], 2),
+                num(&tm["cost_s"], 1),
+                num(&tm["cost_over_profile"], 2),
+                num(&tm["recorded_wall_over_profile"], 2),
                 num(&r["steps_over_profile"], 2),
             );
             for n in &names {
@@ -1463,7 +1590,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             ));
             writeln!(md, "{line}")?;
         }
-        let mut line = "| seed spread | relative sd over the seeds | | | | |".to_string();
+        let mut line = "| seed spread | relative sd over the seeds | | | | | |".to_string();
         for n in &names {
             let s = &v[study]["spread"][n];
             line.push_str(&format!(" {} (n = {}) |", pct(&s["relative_sd"]), s["n"]));
@@ -1482,7 +1609,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             let err = |q: &Point| if q.is_reference { 0.0 } else { q.error };
             let dominated_by: Vec<&str> = axis
                 .iter()
-                .filter(|q| q.wall_s < p.wall_s && err(q) < p.error)
+                .filter(|q| q.cost_s < p.cost_s && err(q) < p.error)
                 .map(|q| q.label.as_str())
                 .collect();
             let place = if dominated_by.is_empty() {

@@ -15,8 +15,8 @@ pub mod system;
 
 pub use params::ContactParams;
 pub use pull::{
-    pull, pull_resumable, ContactForce, NetworkSnapshot, NoPullCheckpoints, PullCheckpoint,
-    PullProtocol, PullRecord, PullSample, Ramp,
+    pull, pull_resumable, time_steps, ContactForce, NetworkSnapshot, NoPullCheckpoints,
+    PullCheckpoint, PullProtocol, PullRecord, PullSample, Ramp,
 };
 pub use settle::{
     relax_with_cohesion, settle, settle_resumable, NoCheckpoints, SettleCheckpoint,

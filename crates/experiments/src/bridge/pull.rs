@@ -442,6 +442,36 @@ pub fn pull_resumable(
     })
 }
 
+/// What `steps` steps of a run's own simulation cost on this machine, for the accuracy study's
+/// same-run cost ratios: the pull's simulation rebuilt from `settled` (its contact law, gravity
+/// mode and refresh, box and skin), stepped without the load. `min_steps` is rounded up to whole
+/// grain-gravity refresh periods so a two-rate run pays its refreshes in proportion. Returns
+/// (steps, wall seconds).
+pub fn time_steps(settled: &SettledState, cs: f64, min_steps: u64) -> Result<(u64, f64)> {
+    fn go<C: CohesionModel>(
+        law: ContactLaw<LinearHistory, C>,
+        settled: &SettledState,
+        min_steps: u64,
+    ) -> Result<(u64, f64)> {
+        let mut sim = sim_from_state(settled, law)?;
+        let period = u64::from(settled.system.gravity.refresh_every.max(1));
+        let steps = min_steps.max(1).div_ceil(period) * period;
+        let t0 = std::time::Instant::now();
+        sim.run(steps)?;
+        Ok((steps, t0.elapsed().as_secs_f64()))
+    }
+    if !(cs >= 0.0 && cs.is_finite()) {
+        return Err(invalid("cs", cs, "finite and >= 0"));
+    }
+    rubble_dem::on_pool_worker(|| {
+        if cs == 0.0 {
+            go(settled.params.dry_law(), settled, min_steps)
+        } else {
+            go(settled.params.law(cs), settled, min_steps)
+        }
+    })
+}
+
 #[cfg(test)]
 pub(crate) fn pull_on_worker<C: CohesionModel>(
     law: ContactLaw<LinearHistory, C>,

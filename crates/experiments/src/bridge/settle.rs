@@ -731,6 +731,22 @@ mod tests {
             serde_json::to_string(&b).unwrap()
         );
     }
+    /// The accuracy study's same-run timing steps a run's own packing in whole gravity refresh
+    /// periods (a two-rate run pays its refreshes in proportion) and refuses a bad C_s.
+    #[test]
+    fn timing_a_run_steps_whole_refresh_periods_of_its_own_packing() {
+        let (mut sys, params, opts) = tiny_dry(20.0);
+        sys.gravity.refresh_every = 7;
+        let dry = settle(&sys, &params, &opts, &mut |_| {}).unwrap();
+        let (n, s) = crate::bridge::time_steps(&dry, 1.0, 10).unwrap();
+        assert_eq!(n, 14);
+        assert!(s > 0.0 && s.is_finite());
+        let (n, _) = crate::bridge::time_steps(&dry, 0.0, 21).unwrap();
+        assert_eq!(n, 21);
+        assert!(crate::bridge::time_steps(&dry, -1.0, 10).is_err());
+        assert!(crate::bridge::time_steps(&dry, f64::NAN, 10).is_err());
+    }
+
     struct KeepAll(Vec<SettleCheckpoint>);
     impl SettleCheckpoints for KeepAll {
         fn due(&mut self) -> bool {

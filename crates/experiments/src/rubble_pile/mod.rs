@@ -15,5 +15,6 @@ pub use form::{cloud, form, Aggregate, Checkpoints, FormCheckpoint, FormReport, 
 pub use measure::{omega_sphere_rad_s, Shape, SurfaceBoulder};
 pub use params::{AggregateSpec, FormOptions, PileContact, PileGravity, SpinOptions};
 pub use spin::{
-    principal_frame, spin_up, Failure, FailureMode, HoldEnd, SpinCheckpoint, SpinRecord, SpinSample,
+    principal_frame, spin_up, time_steps, Failure, FailureMode, HoldEnd, SpinCheckpoint,
+    SpinRecord, SpinSample,
 };

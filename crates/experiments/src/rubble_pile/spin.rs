@@ -194,6 +194,44 @@ pub fn spin_up(
     })
 }
 
+/// What `steps` steps of a spin-up's simulation cost on this machine (the accuracy study's
+/// same-run cost ratios): the aggregate in its principal frame with the spin-up's contact law for
+/// `bond_number` and the aggregate's gravity, stepped at zero spin. `min_steps` is rounded up to
+/// whole gravity refresh periods. Returns (steps, wall seconds).
+pub fn time_steps(aggregate: &Aggregate, bond_number: f64, min_steps: u64) -> Result<(u64, f64)> {
+    fn go<C: CohesionModel>(
+        aggregate: &Aggregate,
+        law: ContactLaw<LinearHistory, C>,
+        min_steps: u64,
+    ) -> Result<(u64, f64)> {
+        let bodies = principal_frame(aggregate);
+        let mut sim = pile_sim(
+            bodies,
+            law,
+            &aggregate.contact,
+            &aggregate.gravity,
+            Some(aggregate.dt_s),
+        )?;
+        let period = u64::from(aggregate.gravity.refresh_every.max(1));
+        let steps = min_steps.max(1).div_ceil(period) * period;
+        let t0 = std::time::Instant::now();
+        sim.run(steps)?;
+        Ok((steps, t0.elapsed().as_secs_f64()))
+    }
+    if !(bond_number >= 0.0 && bond_number.is_finite()) {
+        return Err(invalid("bond_number", bond_number, "finite and >= 0"));
+    }
+    let force = bond_number * aggregate.surface.weight_n;
+    let c = &aggregate.contact;
+    rubble_dem::on_pool_worker(|| {
+        if force == 0.0 {
+            go(aggregate, c.law_dry(), min_steps)
+        } else {
+            go(aggregate, c.law_cohesive(force), min_steps)
+        }
+    })
+}
+
 /// What one measurement of the state gives.
 struct Measured {
     omega: f64,
