@@ -784,25 +784,25 @@ mod tests {
             .to_string();
         assert!(e.contains("without cohesion"), "{e}");
     }
-    /// Issue 31's cohesion ramp: a settle with C_s ramped over 1000 s never counts as settled
+    /// Issue 31's cohesion ramp: a settle with C_s ramped over 300 s never counts as settled
     /// before the ramp ends, resumes from a checkpoint taken mid-ramp to the same bits, and a
     /// settle without the ramp is untouched by the option's existence (its options serialise
     /// without the field).
     #[test]
     fn a_cohesion_ramp_settle_waits_for_full_cohesion_and_resumes_to_the_same_bits() {
-        let (mut sys, params, mut opts) = tiny_dry(3000.0);
+        let (mut sys, params, mut opts) = tiny_dry(600.0);
         sys.cohesive = true;
         assert!(!serde_json::to_string(&opts)
             .unwrap()
             .contains("cohesion_ramp_s"));
-        opts.cohesion_ramp_s = 1000.0;
+        opts.cohesion_ramp_s = 300.0;
         let mut keep = KeepAll(vec![]);
         let whole = settle_resumable(&sys, &params, &opts, None, &mut keep, &mut |_| {}).unwrap();
-        assert!(whole.report.time_s >= 1000.0, "{}", whole.report.time_s);
+        assert!(whole.report.time_s >= 300.0, "{}", whole.report.time_s);
         let mid = keep
             .0
             .iter()
-            .find(|c| c.sim.time_s > 500.0 && c.sim.time_s < 900.0)
+            .find(|c| c.sim.time_s > 150.0 && c.sim.time_s < 280.0)
             .expect("a checkpoint mid-ramp")
             .clone();
         let resumed = settle_resumable(
@@ -826,7 +826,7 @@ mod tests {
         )
         .unwrap();
         assert_ne!(plain.pos, whole.pos, "the ramp changes the settle");
-        opts.cohesion_ramp_s = 3500.0;
+        opts.cohesion_ramp_s = 700.0;
         assert!(
             settle(&sys, &params, &opts, &mut |_| {}).is_err(),
             "a ramp past the guard is refused"
