@@ -255,6 +255,10 @@ pub struct PondConfig {
     /// Container radii \[m\]: the first is the base, the others show the result does not depend
     /// on the choice.
     pub container_radii_m: Vec<f64>,
+    /// Seeds of the containers after the first (unset: `seeds`). One seed there is set against
+    /// the first container's seed spread.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check_seeds: Option<Vec<u64>>,
     /// The first pond's second pull has τ × this (1: none).
     pub rate_check_factor: f64,
     pub spec: rubble_experiments::pond::PondSpec,
@@ -987,6 +991,22 @@ impl PondConfig {
     fn check(&self, c: &mut Checker) {
         if self.seeds.is_empty() {
             c.fail("pond.seeds", "is empty; list at least one seed".into());
+        }
+        if let Some(cs) = &self.check_seeds {
+            if cs.is_empty() {
+                c.fail(
+                    "pond.check_seeds",
+                    "is empty; list at least one seed, or leave it out to use `seeds`".into(),
+                );
+            }
+            if self.container_radii_m.len() < 2 {
+                c.fail(
+                    "pond.check_seeds",
+                    "is set but there is no second container: it names the seeds of the \
+                     containers after the first in `container_radii_m`"
+                        .into(),
+                );
+            }
         }
         if self.container_radii_m.is_empty() {
             c.fail(

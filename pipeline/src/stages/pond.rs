@@ -45,7 +45,10 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     let mut stages = vec![];
     let mut pulls = vec![];
     for (k, &radius) in pc.container_radii_m.iter().enumerate() {
-        for (j, &seed) in pc.seeds.iter().enumerate() {
+        for (j, &seed) in seeds_of(&pc.seeds, pc.check_seeds.as_deref(), k)
+            .iter()
+            .enumerate()
+        {
             let sid = settle_id(radius, seed);
             stages.push(Stage::new(
                 sid.clone(),
@@ -86,10 +89,14 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
         "§4.4.1: detachment force per container over the seeds, rate check, paper comparisons",
         |c: &Config| {
             let p = &c.profile.pond;
-            json!({"seeds": p.seeds, "container_radii_m": p.container_radii_m,
+            let mut v = json!({"seeds": p.seeds, "container_radii_m": p.container_radii_m,
                    "rate_check_factor": p.rate_check_factor,
                    "mean_grain_radius_m": p.spec.mean_grain_radius_m(),
-                   "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m})
+                   "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m});
+            if let Some(cs) = &p.check_seeds {
+                v["check_seeds"] = json!(cs);
+            }
+            v
         },
         summary_stage,
     )
@@ -297,10 +304,20 @@ fn pull_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
+/// The seeds of container `k`: `seeds` for the first, `check_seeds` (where set) for the others.
+fn seeds_of<'a>(seeds: &'a [u64], check_seeds: Option<&'a [u64]>, k: usize) -> &'a [u64] {
+    match check_seeds {
+        Some(c) if k > 0 => c,
+        _ => seeds,
+    }
+}
+
 fn summary_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
         seeds: Vec<u64>,
+        #[serde(default)]
+        check_seeds: Option<Vec<u64>>,
         container_radii_m: Vec<f64>,
         rate_check_factor: f64,
         mean_grain_radius_m: f64,
@@ -317,8 +334,7 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
     let mut containers = vec![];
     let mut base_onset = vec![];
     for (k, &r) in p.container_radii_m.iter().enumerate() {
-        let vs: Vec<Value> = p
-            .seeds
+        let vs: Vec<Value> = seeds_of(&p.seeds, p.check_seeds.as_deref(), k)
             .iter()
             .map(|&s| pull_values(r, s, 1.0))
             .collect::<Result<_>>()?;
@@ -358,12 +374,20 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             continue;
         }
         let ((ma, va), (mb, vb)) = (stat(&base_onset), stat(&other));
+        // One seed in the other container: its variance is one draw's, estimated by the base's
+        // seed variance (n × the variance of its mean).
+        let vb = if other.len() == 1 {
+            va * base_onset.len() as f64
+        } else {
+            vb
+        };
         let se = (va + vb).sqrt();
         independence.push(json!({
             "radius_m": c["radius_m"],
             "difference_n": mb - ma,
             "two_standard_errors_n": 2.0 * se,
-            "verdict": if !se.is_finite() { "unresolved (one seed)" }
+            "seeds": other.len(),
+            "verdict": if !se.is_finite() { "unresolved (one seed in each)" }
                        else if (mb - ma).abs() <= 2.0 * se { "independent within the spread" }
                        else { "differs" },
         }));
@@ -579,4 +603,37 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
         serde_json::to_vec_pretty(&json!({"seeds": p.seeds, "radius_m": p.radius_m}))?,
     );
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `check_seeds` gives the containers after the first their own seeds (the paper profile's
+    /// 0.7 m check runs one), and the first container keeps `seeds` and its rate check.
+    #[test]
+    fn the_check_container_runs_its_own_seeds() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .unwrap()
+            .to_path_buf();
+        let mut c = Config::load(&root, "paper").unwrap();
+        c.profile.pond.container_radii_m = vec![0.6, 0.7];
+        c.profile.pond.seeds = vec![1, 2, 3];
+        c.profile.pond.check_seeds = Some(vec![4]);
+        let ids: Vec<String> = stages(&c).iter().map(|s| s.id.clone()).collect();
+        for want in [
+            "pond_settle.R0.6.s1",
+            "pond_settle.R0.6.s3",
+            "pond_pull.R0.6.s1.tau2",
+            "pond_settle.R0.7.s4",
+            "pond_pull.R0.7.s4",
+        ] {
+            assert!(ids.iter().any(|i| i == want), "{want} missing from {ids:?}");
+        }
+        assert!(!ids.iter().any(|i| i.starts_with("pond_settle.R0.7.s1")));
+        c.profile.pond.check_seeds = None;
+        let ids: Vec<String> = stages(&c).iter().map(|s| s.id.clone()).collect();
+        assert!(ids.iter().any(|i| i == "pond_pull.R0.7.s3"));
+    }
 }

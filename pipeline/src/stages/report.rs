@@ -926,8 +926,13 @@ fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
     for c in r["container_independence"].as_array().into_iter().flatten() {
         writeln!(
             md,
-            "\nContainer {} m against the base: difference {} N, 2 standard errors {} N: **{}**.",
+            "\nContainer {} m ({}) against the base: difference {} N, 2 standard errors {} N: **{}**.",
             c["radius_m"],
+            if c["seeds"] == 1 {
+                "one seed, a single draw set against the base's seed spread, sd × √(1 + 1/n)".to_string()
+            } else {
+                format!("{} seeds", c["seeds"])
+            },
             c["difference_n"].as_f64().map_or("—".into(), sig),
             c["two_standard_errors_n"].as_f64().map_or("—".into(), sig),
             c["verdict"].as_str().unwrap_or("?")
