@@ -34,3 +34,18 @@ pub struct Progress {
     /// settle, form: E_r; pull: separation change \[m\]; spin: imposed spin / ω_sph.
     pub value: f64,
 }
+
+/// Wall time of stepping `sim` at least `min_steps`, rounded up to whole gravity refresh periods
+/// of `refresh_every` steps (so a two-rate run pays its refreshes in proportion): the accuracy
+/// study's same-run cost per step. Returns (steps, wall seconds).
+pub(crate) fn time_whole_periods<T: rubble_dem::TangentialModel, C: rubble_dem::CohesionModel>(
+    sim: &mut rubble_dem::Simulation<T, C>,
+    refresh_every: u32,
+    min_steps: u64,
+) -> Result<(u64, f64)> {
+    let period = u64::from(refresh_every.max(1));
+    let steps = min_steps.max(1).div_ceil(period) * period;
+    let t0 = std::time::Instant::now();
+    sim.run(steps)?;
+    Ok((steps, t0.elapsed().as_secs_f64()))
+}

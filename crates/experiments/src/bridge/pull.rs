@@ -454,11 +454,7 @@ pub fn time_steps(settled: &SettledState, cs: f64, min_steps: u64) -> Result<(u6
         min_steps: u64,
     ) -> Result<(u64, f64)> {
         let mut sim = sim_from_state(settled, law)?;
-        let period = u64::from(settled.system.gravity.refresh_every.max(1));
-        let steps = min_steps.max(1).div_ceil(period) * period;
-        let t0 = std::time::Instant::now();
-        sim.run(steps)?;
-        Ok((steps, t0.elapsed().as_secs_f64()))
+        crate::time_whole_periods(&mut sim, settled.system.gravity.refresh_every, min_steps)
     }
     if !(cs >= 0.0 && cs.is_finite()) {
         return Err(invalid("cs", cs, "finite and >= 0"));

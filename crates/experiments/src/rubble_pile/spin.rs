@@ -212,11 +212,7 @@ pub fn time_steps(aggregate: &Aggregate, bond_number: f64, min_steps: u64) -> Re
             &aggregate.gravity,
             Some(aggregate.dt_s),
         )?;
-        let period = u64::from(aggregate.gravity.refresh_every.max(1));
-        let steps = min_steps.max(1).div_ceil(period) * period;
-        let t0 = std::time::Instant::now();
-        sim.run(steps)?;
-        Ok((steps, t0.elapsed().as_secs_f64()))
+        crate::time_whole_periods(&mut sim, aggregate.gravity.refresh_every, min_steps)
     }
     if !(bond_number >= 0.0 && bond_number.is_finite()) {
         return Err(invalid("bond_number", bond_number, "finite and >= 0"));
