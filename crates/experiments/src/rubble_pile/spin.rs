@@ -194,6 +194,20 @@ pub fn spin_up(
     })
 }
 
+/// The spin-up's simulation: the aggregate in its principal frame, with its gravity and step.
+fn spin_sim<C: CohesionModel>(
+    aggregate: &Aggregate,
+    law: ContactLaw<LinearHistory, C>,
+) -> Result<Simulation<LinearHistory, C>> {
+    Ok(pile_sim(
+        principal_frame(aggregate),
+        law,
+        &aggregate.contact,
+        &aggregate.gravity,
+        Some(aggregate.dt_s),
+    )?)
+}
+
 /// What `steps` steps of a spin-up's simulation cost on this machine (the accuracy study's
 /// same-run cost ratios): the aggregate in its principal frame with the spin-up's contact law for
 /// `bond_number` and the aggregate's gravity, stepped at zero spin. `min_steps` is rounded up to
@@ -204,14 +218,7 @@ pub fn time_steps(aggregate: &Aggregate, bond_number: f64, min_steps: u64) -> Re
         law: ContactLaw<LinearHistory, C>,
         min_steps: u64,
     ) -> Result<(u64, f64)> {
-        let bodies = principal_frame(aggregate);
-        let mut sim = pile_sim(
-            bodies,
-            law,
-            &aggregate.contact,
-            &aggregate.gravity,
-            Some(aggregate.dt_s),
-        )?;
+        let mut sim = spin_sim(aggregate, law)?;
         crate::time_whole_periods(&mut sim, aggregate.gravity.refresh_every, min_steps)
     }
     if !(bond_number >= 0.0 && bond_number.is_finite()) {
@@ -311,14 +318,7 @@ fn run<C: CohesionModel>(
     checkpoints: &mut dyn Checkpoints<SpinCheckpoint>,
     progress: &mut (dyn FnMut(Progress) + Send),
 ) -> Result<SpinRecord> {
-    let bodies = principal_frame(aggregate);
-    let mut sim = pile_sim(
-        bodies,
-        law,
-        &aggregate.contact,
-        &aggregate.gravity,
-        Some(aggregate.dt_s),
-    )?;
+    let mut sim = spin_sim(aggregate, law)?;
     let w_sph = aggregate.omega_sph_rad_s;
     let steps_of = |t: f64| ((t / sim.dt_s).round() as u64).max(1);
     let record_steps = steps_of(o.record_every_s);
