@@ -1505,6 +1505,9 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         md,
         "\n## What accuracy costs in time (stage `accuracy`, issue 29)\n"
     )?;
+    if t.is_null() {
+        writeln!(md, "*Built from the pinned record, which holds no wall times (they depend on the machine and its load): the cost columns are empty and the Pareto verdicts left out; the errors are the record's. A run's own `REPORT.md` has both.*\n")?;
+    }
     writeln!(md, "One knob at a time, each run against the **finest value of its own axis** (most steps per contact, exact gravity every step, the stiffest k_n, the most grains, the lowest E_r, the longest hold between spin kicks; for the Verlet skin, which must change no bit, the profile's own value): a run finest in every knob at once would cost the product of the axes' extra costs. The profile's own run is on every axis. Each error is |x − x_ref| / |x_ref| per headline number; *error / spread* divides it by the seed spread (sd / |mean| of the profile's settings over independent seeds), and the RMS over the numbers is the figure's y. Settling is chaotic: a run that differs from its reference by a single bit is another draw of the packing, and two independent draws differ by √2 × the spread, so an RMS error / spread below √2 ≈ 1.41 says the knob's effect is not resolved from chance; only errors above it are the knob's. Cost is measured in the `accuracy` stage's own process, so every ratio compares runs under one load: each run's simulation is rebuilt from its own end state with its own settings (contact law, gravity mode and refresh, grain count, skin), stepped in turn with the other runs (forwards, then backwards, several times), and its median time per step × its steps (preparation and measurement, deterministic) is its cost; *× profile* is that over the profile run's. A settled state steps about as fast as a settling one except for neighbour-list rebuilds, so the Verlet skin's cost is the least well caught. *Recorded × profile* is the ratio of the wall times the cache recorded when the runs' stages ran: those ran at different times and loads (or on other machines, for imported entries), so they are context, not the measurement.\n")?;
     for (study, what, system) in [
         (
@@ -1538,7 +1541,8 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         head.push_str(" RMS error / spread | same bits as profile |");
         rule.push_str("---|---|");
         writeln!(md, "{head}\n{rule}")?;
-        for (r, tm) in rows.iter().zip(&times) {
+        for (i, r) in rows.iter().enumerate() {
+            let tm = times.get(i).unwrap_or(&Value::Null);
             let mut line = format!(
                 "| {} | `{}`{}{} | {} | {} | {} | {} | {} |",
                 r["axis"].as_str().unwrap_or("?"),
@@ -1670,7 +1674,8 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         )?;
         writeln!(md, "| tolerance r | max relative error of A_i | |ΣA_i − 2| / 2 | time per call [s] | × reference |\n|---|---|---|---|---|")?;
         let times = t["analytic"]["rd"].as_array().cloned().unwrap_or_default();
-        for (r, tm) in rows.iter().zip(&times) {
+        for (i, r) in rows.iter().enumerate() {
+            let tm = times.get(i).unwrap_or(&Value::Null);
             writeln!(
                 md,
                 "| {:e}{} | {:.2e} | {:.2e} | {:.3e} | {} |",
@@ -1697,7 +1702,8 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             .as_array()
             .cloned()
             .unwrap_or_default();
-        for (r, tm) in rows.iter().zip(&times) {
+        for (i, r) in rows.iter().enumerate() {
+            let tm = times.get(i).unwrap_or(&Value::Null);
             writeln!(
                 md,
                 "| {:e} | {} | {:.2e} | {:.3e} |",

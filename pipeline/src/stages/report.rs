@@ -762,14 +762,15 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     if let Some(r) = values("rubble_pile") {
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
-    if let (Some(v), Some(t)) = (
-        values("accuracy"),
-        input
+    if let Some(v) = values("accuracy") {
+        // A report built from the pinned record has no timing.json (machine-dependent, never
+        // pinned): the section then shows the errors without the costs.
+        let t = input
             .upstream
             .get("accuracy")
             .and_then(|o| o.get("timing.json"))
-            .and_then(|b| serde_json::from_slice::<Value>(b).ok()),
-    ) {
+            .and_then(|b| serde_json::from_slice::<Value>(b).ok())
+            .unwrap_or(Value::Null);
         super::accuracy::report_section(&mut md, &v, &t, profile)?;
     }
 
