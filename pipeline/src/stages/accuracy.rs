@@ -703,7 +703,8 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
     stages.push(
         Stage::new(
             "accuracy",
-            1,
+            // v2: the body-size axis leaves the bulk radius out of its errors.
+            2,
             "issue 29: error of every headline number against its cost in time, one knob at a time",
             move |_: &Config| params.clone(),
             accuracy_stage,
@@ -868,6 +869,9 @@ fn study(
             let mut over = vec![];
             for (name, v) in &q[i] {
                 let e = match (v, q[reference][name]) {
+                    // A body of other size has another bulk radius by construction (∝ N^⅓):
+                    // not an error of the small body, so not on its axis.
+                    _ if axis == "n_boulders" && name == "bulk_radius_m" => None,
                     (Some(x), Some(rf)) if rf != 0.0 => Some((x - rf).abs() / rf.abs()),
                     (Some(x), Some(rf)) if rf == 0.0 && *x == 0.0 => Some(0.0),
                     _ => None,
@@ -1659,7 +1663,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             )?;
         }
         if study == "pile" {
-            writeln!(md, "The failure spin is resolved to one kick ({} ω_sph): an error of one kick is the smallest it can show.\n", v["pile_failure_spin_resolution_over_omega_sph"])?;
+            writeln!(md, "The failure spin is resolved to one kick ({} ω_sph): an error of one kick is the smallest it can show. On the body-size axis (`n_boulders`) the bulk radius is left out: it grows as N^⅓ by construction, so it measures the size, not an error of the smaller body.\n", v["pile_failure_spin_resolution_over_omega_sph"])?;
         }
     }
     let a = &v["analytic"];
