@@ -714,7 +714,8 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
     stages.push(
         Stage::new(
             "fig_accuracy",
-            1,
+            // v4: headroom above the points for the legend (v2, v3: trials never committed).
+            4,
             "error against cost in time (log–log) per knob, with the Pareto front",
             |c: &Config| json!({"figures": c.paper.figures}),
             fig_accuracy,
@@ -1340,7 +1341,12 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
             y: Axis::log(
                 "RMS error / seed spread (reference runs on the floor)",
                 ERROR_FLOOR / 1.5,
-                decade(y_hi * 1.5, true),
+                // Headroom: the points in the lower 60 % of the height (log scale), the legend
+                // (upper right, about a third of the height) above them.
+                decade(
+                    (ERROR_FLOOR / 1.5) * ((y_hi * 1.5) / (ERROR_FLOOR / 1.5)).powf(1.0 / 0.6),
+                    true,
+                ),
             ),
             layers,
             legend: true,
