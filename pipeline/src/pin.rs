@@ -11,7 +11,7 @@
 //!
 //! one line per number (rounded to six significant figures, the snapshots' precision), so a pull
 //! request that moves a paper-level number shows it as a one-line diff with its full path; arrays
-//! longer than [`ARRAY_LIMIT`] become their length and a digest; every output file but
+//! longer than [`ARRAY_LIMIT`] (tables: [`TABLE_LIMIT`]) become their length and a digest; every output file but
 //! `values.json` and the machine-dependent `timing.json` is pinned by its sha256. After a run,
 //! `rubble pin --check` (which `make paper` calls) says which pinned numbers moved, by how much,
 //! and where a number is an ensemble mean, by how many of its seeds' standard deviations.
@@ -24,6 +24,20 @@ use std::fmt::Write;
 
 /// Arrays up to this length are recorded element by element; longer ones by length and digest.
 pub const ARRAY_LIMIT: usize = 20;
+
+/// Tables (arrays whose every element is an object: a study's rows, not a series) up to this
+/// many rows are recorded row by row, so that a report rebuilt from the record has them (the
+/// accuracy study's 27 bridge runs).
+pub const TABLE_LIMIT: usize = 32;
+
+fn too_long(a: &[Value]) -> bool {
+    let limit = if a.iter().all(Value::is_object) {
+        TABLE_LIMIT
+    } else {
+        ARRAY_LIMIT
+    };
+    a.len() > limit
+}
 
 /// Output files never pinned: the values are recorded line by line, and `timing.json` holds wall
 /// times (the one stated exception to byte determinism).
@@ -83,7 +97,7 @@ fn flatten(v: &Value, path: &str, out: &mut BTreeMap<String, Value>) {
                 flatten(x, &format!("{path}/{}", escape_key(k)), out);
             }
         }
-        Value::Array(a) if a.len() > ARRAY_LIMIT => {
+        Value::Array(a) if too_long(a) => {
             let text = serde_json::to_string(&Value::Array(a.iter().map(rounded).collect()))
                 .unwrap_or_default();
             out.insert(
@@ -249,7 +263,8 @@ mod tests {
     fn a_record_round_trips_and_says_what_moved_by_how_many_sd() {
         let v = json!({"layers": {"L1_2-3": {"yield_stress_pa": {"n": 3, "mean": 0.001680012345, "sd": 0.00057}}},
                        "a/b": [1.0, 2.5, "x"], "#odd key": true, "empty": {}, "none": null,
-                       "long": (0..30).map(f64::from).collect::<Vec<_>>()});
+                       "long": (0..30).map(f64::from).collect::<Vec<_>>(),
+                       "table": (0..27).map(|i| json!({"run": i})).collect::<Vec<_>>()});
         let files = BTreeMap::from([
             ("values.json".to_string(), "v".to_string()),
             ("timing.json".to_string(), "t".to_string()),
@@ -271,6 +286,9 @@ mod tests {
         assert_eq!(back["#odd key"], json!(true));
         assert_eq!(back["empty"], json!({}));
         assert_eq!(back["long"]["#len"], json!(30));
+        // A 27-row table is recorded row by row (a 30-number series is not).
+        assert!(text.contains("/table/#26/run = 26\n"), "{text}");
+        assert_eq!(back["table"][26]["run"], json!(26));
         assert_eq!(
             back["layers"]["L1_2-3"]["yield_stress_pa"]["mean"],
             json!(0.00168001)

@@ -1688,7 +1688,7 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             let tm = times.get(i).unwrap_or(&Value::Null);
             writeln!(
                 md,
-                "| {:e}{} | {:.2e} | {:.2e} | {:.3e} | {} |",
+                "| {:e}{} | {:.2e} | {:.2e} | {} | {} |",
                 r["tolerance"].as_f64().unwrap_or(f64::NAN),
                 if r["is_reference"] == true {
                     " (the engine's)"
@@ -1697,7 +1697,9 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
                 },
                 r["max_relative_error"].as_f64().unwrap_or(f64::NAN),
                 r["sum_minus_two_over_two"].as_f64().unwrap_or(f64::NAN),
-                tm["s_per_call"].as_f64().unwrap_or(f64::NAN),
+                tm["s_per_call"]
+                    .as_f64()
+                    .map_or("—".to_string(), |x| format!("{x:.3e}")),
                 num(&tm["time_over_reference"], 2)
             )?;
         }
@@ -1716,11 +1718,13 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
             let tm = times.get(i).unwrap_or(&Value::Null);
             writeln!(
                 md,
-                "| {:e} | {} | {:.2e} | {:.3e} |",
+                "| {:e} | {} | {:.2e} | {} |",
                 r["smallest_radius_m"].as_f64().unwrap_or(f64::NAN),
                 r["intervals"],
                 r["relative_error"].as_f64().unwrap_or(f64::NAN),
-                tm["s_per_evaluation"].as_f64().unwrap_or(f64::NAN)
+                tm["s_per_evaluation"]
+                    .as_f64()
+                    .map_or("—".to_string(), |x| format!("{x:.3e}"))
             )?;
         }
         writeln!(md, "\nThe analytic stages use the closed forms (the quadrature is their tests' independent check) and R_D at r = 1e-16; the tables show what a looser tolerance or a coarser quadrature would save and lose. Times are medians of 5 repeats measured in the `accuracy` stage's own process.\n")?;
