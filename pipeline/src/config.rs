@@ -1176,7 +1176,7 @@ impl AccuracyConfig {
                 format!("is {}; must be in 1..=1 000 000 steps", t.min_steps),
             );
         }
-        if !(1..=99).contains(&t.repeats) || t.repeats % 2 == 0 {
+        if !(1..=99).contains(&t.repeats) || t.repeats.is_multiple_of(2) {
             c.fail(
                 "accuracy.timing.repeats",
                 format!(

@@ -199,13 +199,13 @@ fn spin_sim<C: CohesionModel>(
     aggregate: &Aggregate,
     law: ContactLaw<LinearHistory, C>,
 ) -> Result<Simulation<LinearHistory, C>> {
-    Ok(pile_sim(
+    pile_sim(
         principal_frame(aggregate),
         law,
         &aggregate.contact,
         &aggregate.gravity,
         Some(aggregate.dt_s),
-    )?)
+    )
 }
 
 /// What `steps` steps of a spin-up's simulation cost on this machine (the accuracy study's
