@@ -124,7 +124,7 @@ fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            13, // v13: the paper audited against itself (issue 31); v12: measurement notes print only in the profile that measured them (issue 31); v11: what "yield" measures (issue 31); v10: the accuracy section; v9: the scenes-and-terms table, the pond section
+            14, // v14: the protocol table's correction factors and largest force (issue 31); v13: the paper audited against itself (issue 31); v12: measurement notes print only in the profile that measured them (issue 31); v11: what "yield" measures (issue 31); v10: the accuracy section; v9: the scenes-and-terms table, the pond section
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,

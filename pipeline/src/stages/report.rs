@@ -1327,6 +1327,45 @@ fn protocol_section(
         )?;
         matches.push((name.to_string(), hit));
     }
+    // The row also asks for the largest force and the measured correction factors;
+    // §4.3's factors at yield, one reading per row, against the paper's assumed values.
+    writeln!(md, "\nThe same readings' largest force and §4.3 correction factors at yield (as in the layer series' table below; the paper's values are those its Eq. 4 assumes):\n")?;
+    let factor_cols: [(&str, &str); 6] = [
+        ("max Δf while connected [N]", "max_connected_delta_f_n"),
+        ("projection on the pull axis", "cone_mean_abs_cos_at_yield"),
+        ("net tension / (A_h r̄ / 2)", "tension_force_ratio_at_yield"),
+        ("coordination", "coordination_at_yield"),
+        ("s_yy direct [N/m]", "s_yy_direct_n_per_m"),
+        ("s_yy factors × ideal law [N/m]", "s_yy_product_n_per_m"),
+    ];
+    write!(md, "| reading |")?;
+    for (title, _) in &factor_cols {
+        write!(md, " {title} |")?;
+    }
+    writeln!(md, "\n|---|{}", "---|".repeat(factor_cols.len()))?;
+    let paper_cone = 3.0 / std::f64::consts::PI * (std::f64::consts::PI / 3.0).sin();
+    writeln!(
+        md,
+        "| paper | — | (3/π) sin(π/3) = {} | 1/11.25 = {} | 4.5 | 1.56e-4 | 1.56e-4 |",
+        sig(paper_cone),
+        sig(1.0 / 11.25)
+    )?;
+    for r in pr["readings"]
+        .as_array()
+        .map(Vec::as_slice)
+        .unwrap_or_default()
+    {
+        write!(md, "| `{}` |", r["reading"].as_str().unwrap_or("?"))?;
+        for (_, key) in &factor_cols {
+            let v = &r["stats"][*key];
+            if v["mean"].is_null() {
+                write!(md, " not measured |")?;
+            } else {
+                write!(md, " {} |", ms(v))?;
+            }
+        }
+        writeln!(md)?;
+    }
     // The conclusion follows from the rows, so it moves when they do.
     let geometry_and_strength: Vec<&str> = matches
         .iter()
