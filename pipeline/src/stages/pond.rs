@@ -15,7 +15,7 @@ use glam::DVec3;
 use rubble_experiments::bridge::{ContactParams, PullRecord};
 use rubble_experiments::pond::{
     prepare, pull_resumable, PondCheckpoint, PondPull, PondPullCheckpoint, PondSpec, PondState,
-    PrepareOptions, PullOptions,
+    PrepareOptions, PullOptions, PullSample,
 };
 use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
 use serde::Deserialize;
@@ -85,7 +85,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     }
     let mut summary = Stage::new(
         "pond",
-        1,
+        2, // v2: the pond at zero net pull (the hold), read from each pull's record
         "§4.4.1: detachment force per container over the seeds, rate check, paper comparisons",
         |c: &Config| {
             let p = &c.profile.pond;
@@ -312,6 +312,35 @@ fn seeds_of<'a>(seeds: &'a [u64], check_seeds: Option<&'a [u64]>, k: usize) -> &
     }
 }
 
+/// The pond at zero net pull. During the hold between the unload and the ramp Δf = 0 exactly,
+/// so the boulder is weightless and only the grains act on it: if their net force points up at
+/// every sample of the hold (largest regolith tension < 0) while the boulder rises, the bed
+/// pushes it out with no pull at all, and the onset read later, on the ramp's first steps, is an
+/// upper bound of a detachment force that is ≤ 0. Null for a record without such samples.
+fn zero_pull_hold(samples: &[PullSample]) -> Value {
+    let hold: Vec<&PullSample> = samples.iter().filter(|s| s.delta_f_n == 0.0).collect();
+    let (Some(first), Some(last)) = (hold.first(), hold.last()) else {
+        return Value::Null;
+    };
+    let max_tension = hold
+        .iter()
+        .map(|s| s.regolith_tension_n)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let rise_speed = if last.t_s > first.t_s {
+        (last.rise_m - first.rise_m) / (last.t_s - first.t_s)
+    } else {
+        f64::NAN
+    };
+    json!({
+        "samples": hold.len(),
+        "t_s": [first.t_s, last.t_s],
+        "rise_m": [first.rise_m, last.rise_m],
+        "rise_speed_m_s": rise_speed,
+        "max_regolith_tension_n": max_tension,
+        "pushed_out": max_tension < 0.0 && rise_speed > 0.0,
+    })
+}
+
 fn summary_stage(input: &StageInput) -> Result<Outputs> {
     #[derive(Deserialize)]
     struct P {
@@ -339,6 +368,18 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             .map(|&s| pull_values(r, s, 1.0))
             .collect::<Result<_>>()?;
         let onset = col(&vs, "/onset_delta_f_n");
+        #[derive(Deserialize)]
+        struct Samples {
+            samples: Vec<PullSample>,
+        }
+        let holds: Vec<Value> = seeds_of(&p.seeds, p.check_seeds.as_deref(), k)
+            .iter()
+            .map(|&s| {
+                let rec: Samples =
+                    serde_json::from_slice(input.upstream_file(&pull_id(r, s, 1.0), "record.json")?)?;
+                Ok(zero_pull_hold(&rec.samples))
+            })
+            .collect::<Result<_>>()?;
         if k == 0 {
             base_onset = onset.clone();
         }
@@ -350,6 +391,14 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             "all_out": vs.iter().all(|v| v["out"] == json!(true)),
             "all_settled": vs.iter().all(|v| v["settled_pond"] == json!(true)),
             "onsets_found": onset.len(),
+            "zero_pull": {
+                "max_regolith_tension_n": mean_sd(&col(&holds, "/max_regolith_tension_n")),
+                "rise_speed_m_s": mean_sd(&col(&holds, "/rise_speed_m_s")),
+                "rise_at_ramp_start_m": mean_sd(
+                    &holds.iter().filter_map(|h| h.pointer("/rise_m/1").and_then(Value::as_f64)).collect::<Vec<_>>()),
+                "pushed_out": holds.iter().filter(|h| h["pushed_out"] == json!(true)).count(),
+                "pulls": holds.len(),
+            },
         }));
     }
     // Container independence: each other container's mean onset against the base's, within
@@ -635,5 +684,43 @@ mod tests {
         c.profile.pond.check_seeds = None;
         let ids: Vec<String> = stages(&c).iter().map(|s| s.id.clone()).collect();
         assert!(ids.iter().any(|i| i == "pond_pull.R0.7.s3"));
+    }
+}
+
+#[cfg(test)]
+mod zero_pull_tests {
+    use super::*;
+
+    fn at(t_s: f64, delta_f_n: f64, regolith_tension_n: f64, rise_m: f64) -> PullSample {
+        PullSample {
+            t_s,
+            delta_f_n,
+            regolith_tension_n,
+            rise_m,
+            boulder_velocity_m_s: 0.0,
+            boulder_tension_contacts: 0,
+            boulder_compression_contacts: 0,
+            grain_tension_contacts: 0,
+            kinetic_energy_j: 0.0,
+        }
+    }
+
+    /// Only the samples at Δf = 0 exactly count; the verdict needs the grains pushing up at every
+    /// one of them and the boulder rising, and a hold with one pulling sample is not pushed out.
+    #[test]
+    fn the_hold_reads_newton_at_zero_net_pull() {
+        let unload = at(19.0, -0.5, 3.0, 0.002);
+        let ramp = at(26.0, 4e-4, 0.2, 0.009);
+        let pushing = vec![unload, at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, -0.06, 0.007), ramp];
+        let h = zero_pull_hold(&pushing);
+        assert_eq!(h["samples"], 2);
+        assert_eq!(h["pushed_out"], true);
+        assert!((h["rise_speed_m_s"].as_f64().unwrap() - 0.003 / 4.0).abs() < 1e-15);
+        assert_eq!(h["max_regolith_tension_n"], -0.06);
+        let held = vec![at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, 1e-4, 0.0041)];
+        assert_eq!(zero_pull_hold(&held)["pushed_out"], false);
+        let sinking = vec![at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, -0.01, 0.003)];
+        assert_eq!(zero_pull_hold(&sinking)["pushed_out"], false);
+        assert_eq!(zero_pull_hold(&[unload, ramp]), Value::Null);
     }
 }

@@ -911,18 +911,39 @@ fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
         "\n## The boulder in a regolith pond (§4.4.1, Figs. 9–10) — {source}\n"
     )?;
     writeln!(md, "A 1 m boulder (the bridges') half-immersed in a hemispherical bowl of cohesive grains (C_s = 1, 1/d law) in a uniform 1 milli-g field, pulled vertically. Terms declared by the scene: contacts (linear spring–dashpot, tangential spring with the adhesive Coulomb cap, van der Waals cohesion between grains and grain–boulder), the uniform field, a non-cohesive bowl wall; no self-gravity, no periodic box. The weight (16.4 N) comes off along a 20 s raised cosine, then Δf = F − W grows from one grain–boulder bond with an e-folding time of 20 s (crates/experiments/src/pond/pull.rs says why). Detachment is read two ways: Δf when the boulder has risen half a smallest grain (the paper's \"force at which the boulder begins to move significantly\"), and the largest downward pull of the grains on the boulder over every step.\n")?;
-    writeln!(md, "| container radius [m] | Δf at onset [N] | largest regolith tension [N] | grains lifted out | all out | all settled |\n|---|---|---|---|---|---|")?;
+    writeln!(md, "| container radius [m] | Δf at onset [N] | largest regolith tension [N] | at Δf = 0 (the hold): largest regolith tension [N] | rise speed [mm/s] | rise when the ramp starts [mm] | grains lifted out | all out | all settled |\n|---|---|---|---|---|---|---|---|---|")?;
     for c in r["containers"].as_array().into_iter().flatten() {
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             c["radius_m"],
             ens(c, "/onset_delta_f_n", 1.0),
             ens(c, "/max_tension_n", 1.0),
+            ens(c, "/zero_pull/max_regolith_tension_n", 1.0),
+            ens(c, "/zero_pull/rise_speed_m_s", 1e3),
+            ens(c, "/zero_pull/rise_at_ramp_start_m", 1e3),
             ens(c, "/grains_lifted", 1.0),
             c["all_out"],
             c["all_settled"]
         )?;
+    }
+    // Newton at zero net pull: what the onset reading means depends on it.
+    let containers = r["containers"].as_array().map(Vec::as_slice).unwrap_or_default();
+    let (pushed, pulls) = containers.iter().fold((0, 0), |(a, b), c| {
+        (
+            a + c["zero_pull"]["pushed_out"].as_u64().unwrap_or(0),
+            b + c["zero_pull"]["pulls"].as_u64().unwrap_or(0),
+        )
+    });
+    if pulls > 0 {
+        writeln!(md, "\nAt zero net pull (the hold between the unload and the ramp, Δf = 0 exactly) the boulder is weightless and only the grains act on it. In {pushed} of {pulls} pulls their net force points **up** at every sample of the hold (largest regolith tension < 0) while the boulder rises{}.",
+            if pushed == pulls {
+                ": the bed cannot hold a weightless boulder, it pushes it out with no pull at all. Its detachment force is therefore ≤ 0, and the onset Δf in the table (read when the rise passes half a grain, on the ramp's first steps, which start from one grain–boulder bond) is only an upper bound of it"
+            } else if pushed > 0 {
+                "; in those the onset Δf is only an upper bound of a detachment force ≤ 0"
+            } else {
+                ""
+            })?;
     }
     for c in r["container_independence"].as_array().into_iter().flatten() {
         writeln!(
