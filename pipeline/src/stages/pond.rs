@@ -85,7 +85,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     }
     let mut summary = Stage::new(
         "pond",
-        2, // v2: the pond at zero net pull (the hold), read from each pull's record
+        3, // v3: no container verdict on onsets where both are pushed out; v2: the pond at zero net pull (the hold), read from each pull's record
         "§4.4.1: detachment force per container over the seeds, rate check, paper comparisons",
         |c: &Config| {
             let p = &c.profile.pond;
@@ -431,12 +431,23 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             vb
         };
         let se = (va + vb).sqrt();
+        // Where every pull of both containers is pushed out at zero net pull, both detachment
+        // forces are ≤ 0 and the onsets are upper bounds read on a creeping boulder: their
+        // difference measures how fast the bed pushes, not a strength, so it is no test of
+        // whether the strength depends on the container.
+        let all_pushed = |c: &Value| {
+            let z = &c["zero_pull"];
+            z["pulls"].as_u64().is_some_and(|n| n > 0) && z["pushed_out"] == z["pulls"]
+        };
+        let both_pushed = all_pushed(&containers[0]) && all_pushed(c);
         independence.push(json!({
+            "both_pushed_out": both_pushed,
             "radius_m": c["radius_m"],
             "difference_n": mb - ma,
             "two_standard_errors_n": 2.0 * se,
             "seeds": other.len(),
-            "verdict": if !se.is_finite() { "unresolved (one seed in each)" }
+            "verdict": if both_pushed { "both ≤ 0: pushed out at zero net pull in both containers, so the onsets are upper bounds and their difference is the bed's push, not a strength" }
+                       else if !se.is_finite() { "unresolved (one seed in each)" }
                        else if (mb - ma).abs() <= 2.0 * se { "independent within the spread" }
                        else { "differs" },
         }));
