@@ -26,8 +26,9 @@
 //!   to rise 1 mm. Whether the result depends on the rate is measured, not assumed: the
 //!   pipeline pulls the same pond with τ and 2τ.
 //!
-//! A paper-profile pull runs for an hour or more, so it offers a checkpoint at its sample
-//! points ([`pull_resumable`]); resumed, it ends in the same bits as a run never stopped.
+//! A paper-profile pull of a pond that holds its boulder would run for an hour or more (the
+//! paper's ponds push theirs out, and their pulls took 6–14 min), so it offers a checkpoint at
+//! its sample points ([`pull_resumable`]); resumed, it ends in the same bits as a run never stopped.
 
 use super::prepare::{boulder_contact_force_z, compensation, sim_from_state, PondState};
 use super::BOULDER;
