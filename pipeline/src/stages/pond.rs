@@ -375,8 +375,9 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
         let holds: Vec<Value> = seeds_of(&p.seeds, p.check_seeds.as_deref(), k)
             .iter()
             .map(|&s| {
-                let rec: Samples =
-                    serde_json::from_slice(input.upstream_file(&pull_id(r, s, 1.0), "record.json")?)?;
+                let rec: Samples = serde_json::from_slice(
+                    input.upstream_file(&pull_id(r, s, 1.0), "record.json")?,
+                )?;
                 Ok(zero_pull_hold(&rec.samples))
             })
             .collect::<Result<_>>()?;
@@ -722,7 +723,12 @@ mod zero_pull_tests {
     fn the_hold_reads_newton_at_zero_net_pull() {
         let unload = at(19.0, -0.5, 3.0, 0.002);
         let ramp = at(26.0, 4e-4, 0.2, 0.009);
-        let pushing = vec![unload, at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, -0.06, 0.007), ramp];
+        let pushing = vec![
+            unload,
+            at(21.0, 0.0, -0.09, 0.004),
+            at(25.0, 0.0, -0.06, 0.007),
+            ramp,
+        ];
         let h = zero_pull_hold(&pushing);
         assert_eq!(h["samples"], 2);
         assert_eq!(h["pushed_out"], true);

@@ -928,7 +928,10 @@ fn pond_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
         )?;
     }
     // Newton at zero net pull: what the onset reading means depends on it.
-    let containers = r["containers"].as_array().map(Vec::as_slice).unwrap_or_default();
+    let containers = r["containers"]
+        .as_array()
+        .map(Vec::as_slice)
+        .unwrap_or_default();
     let (pushed, pulls) = containers.iter().fold((0, 0), |(a, b), c| {
         (
             a + c["zero_pull"]["pushed_out"].as_u64().unwrap_or(0),
