@@ -99,7 +99,7 @@ fn every_number_an_audit_row_quotes_is_what_the_paper_s_own_formulas_give() {
         1e3 * (1.1f64.powi(23) - 1.0) * fg(1.00),
         1,
     );
-    let k13 = ((1.0 + 4.5e-4 / 1.8e-4) as f64).ln() / 1.1f64.ln();
+    let k13 = (1.0_f64 + 4.5e-4 / 1.8e-4).ln() / 1.1f64.ln();
     assert_eq!(k13.round(), 13.0);
 
     // The mean radius of a 1/d pdf on 2–3 cm and the stress it predicts.

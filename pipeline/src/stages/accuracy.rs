@@ -214,7 +214,7 @@ fn pile_params(c: &Config, k: &PileKnobs) -> (Value, Value) {
     let a = &c.profile.accuracy.pile;
     let mut aggregate = rp.aggregate.clone();
     aggregate.n_boulders = k.n_boulders.unwrap_or(a.n_boulders);
-    let mut contact = rp.contact.clone();
+    let mut contact = rp.contact;
     if let Some(v) = k.steps_per_contact {
         contact.steps_per_contact = v;
     }
@@ -326,7 +326,7 @@ fn add_run(
                         move |_: &Config| run_p.clone(),
                         run_fn,
                     )
-                    .deps(&[prep_id.clone()]),
+                    .deps(std::slice::from_ref(&prep_id)),
                 );
             }
             id
@@ -1360,142 +1360,9 @@ fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_pareto_front_keeps_only_undominated_points() {
-        let pts = [
-            (1.0, 5.0),
-            (2.0, 1.0),
-            (3.0, 2.0),
-            (0.5, 9.0),
-            (4.0, 0.5),
-            (2.0, 3.0),
-        ];
-        assert_eq!(
-            pareto_front(&pts),
-            vec![(0.5, 9.0), (1.0, 5.0), (2.0, 1.0), (4.0, 0.5)]
-        );
-        assert!(pareto_front(&[(f64::NAN, 1.0)]).is_empty());
-    }
-
-    fn config(profile: &str) -> Config {
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .parent()
-            .unwrap()
-            .to_path_buf();
-        Config::load(&root, profile).unwrap()
-    }
-
-    #[test]
-    fn runs_equal_to_existing_stages_are_those_stages() {
-        for profile in ["quick", "paper"] {
-            let c = config(profile);
-            let dag = super::super::paper_dag(&c).unwrap();
-            let (bruns, bspread, pruns, _, _) = {
-                let mut st = bridges::stages(&c).unwrap();
-                st.extend(rubble_pile::stages(&c));
-                plan(&c, &st).unwrap()
-            };
-            let sys = &c.profile.bridges.gravity_check.system;
-            let s = c.profile.accuracy.bridge.seed;
-            let base = bruns.iter().find(|r| r.label == "base").unwrap();
-            assert_eq!(base.prep, format!("settle.{sys}.cs1.s{s}"), "{profile}");
-            assert_eq!(base.run, format!("pull.{sys}.cs1.s{s}"), "{profile}");
-            // The exact-gravity point is the gravity check's reference run.
-            let exact = bruns
-                .iter()
-                .find(|r| r.axis == "gravity" && r.fineness == 1.0)
-                .unwrap();
-            assert_eq!(
-                exact.prep,
-                format!("settle.{sys}.cs1.s{s}.gref"),
-                "{profile}"
-            );
-            assert_eq!(bspread.len(), c.profile.bridges.gravity_check.seeds.len());
-            // Every run's stages are in the DAG.
-            for r in bruns.iter().chain(&pruns) {
-                assert!(
-                    dag.stage(&r.prep).is_ok() && dag.stage(&r.run).is_ok(),
-                    "{}",
-                    r.label
-                );
-            }
-        }
-        // The quick aggregate is the quick profile's own seed-1 spin-up at the study's B.
-        let c = config("quick");
-        let mut st = bridges::stages(&c).unwrap();
-        st.extend(rubble_pile::stages(&c));
-        let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
-        let base = pruns.iter().find(|r| r.label == "base").unwrap();
-        assert_eq!(base.prep, "aggregate.s1");
-    }
-
-    /// The hold axis changes only the spin-up: it shares the base run's aggregate (the profile's
-    /// or the study's own) and its spin parameters differ from the base's by hold_s alone.
-    #[test]
-    fn a_longer_hold_spins_up_the_base_aggregate() {
-        for profile in ["quick", "paper"] {
-            let c = config(profile);
-            let mut st = bridges::stages(&c).unwrap();
-            st.extend(rubble_pile::stages(&c));
-            let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
-            let base = pruns.iter().find(|r| r.label == "base").unwrap();
-            let f = c.profile.accuracy.pile.hold_factors[0];
-            let hold = pruns
-                .iter()
-                .find(|r| r.axis == "hold_s" && r.label != "base")
-                .unwrap_or_else(|| panic!("{profile}: no hold run"));
-            assert_eq!(hold.prep, base.prep, "{profile}");
-            assert_ne!(hold.run, base.run, "{profile}");
-            let k = PileKnobs {
-                hold_factor: Some(f),
-                ..Default::default()
-            };
-            let (a0, s0) = pile_params(&c, &PileKnobs::default());
-            let (a1, mut s1) = pile_params(&c, &k);
-            assert_eq!(a0, a1);
-            let h0 = s0["spin"]["hold_s"].as_f64().unwrap();
-            assert_eq!(s1["spin"]["hold_s"].as_f64(), Some(h0 * f));
-            s1["spin"]["hold_s"] = json!(h0);
-            assert_eq!(s0, s1);
-        }
-    }
-
-    #[test]
-    fn a_knob_changes_exactly_its_parameter() {
-        let c = config("paper");
-        let (s0, p0) = bridge_params(&c, &BridgeKnobs::default(), 1).unwrap();
-        let k = BridgeKnobs {
-            steps_per_contact: Some(100.0),
-            ..Default::default()
-        };
-        let (s1, p1) = bridge_params(&c, &k, 1).unwrap();
-        assert_eq!(p0, p1);
-        let mut s = s0.clone();
-        s["contact"]["steps_per_contact"] = json!(100.0);
-        assert_eq!(s, s1);
-        let k = BridgeKnobs {
-            kn_factor: Some(2.0),
-            ..Default::default()
-        };
-        let (s2, _) = bridge_params(&c, &k, 1).unwrap();
-        assert_eq!(
-            s2["contact"]["kn_n_m"],
-            json!(s0["contact"]["kn_n_m"].as_f64().unwrap() * 2.0)
-        );
-        assert_eq!(
-            s2["contact"]["kt_n_m"],
-            json!(s0["contact"]["kt_n_m"].as_f64().unwrap() * 2.0)
-        );
-    }
-}
-
 fn pct(v: &Value) -> String {
     match v.as_f64() {
-        Some(x) if x == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(x) if x < 1e-3 => format!("{:.1e} %", 100.0 * x),
         Some(x) => format!("{:.2} %", 100.0 * x),
         None => "—".into(),
@@ -1730,4 +1597,137 @@ pub fn report_section(md: &mut String, v: &Value, t: &Value, profile: &str) -> R
         writeln!(md, "\nThe analytic stages use the closed forms (the quadrature is their tests' independent check) and R_D at r = 1e-16; the tables show what a looser tolerance or a coarser quadrature would save and lose. Times are medians of 5 repeats measured in the `accuracy` stage's own process.\n")?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pareto_front_keeps_only_undominated_points() {
+        let pts = [
+            (1.0, 5.0),
+            (2.0, 1.0),
+            (3.0, 2.0),
+            (0.5, 9.0),
+            (4.0, 0.5),
+            (2.0, 3.0),
+        ];
+        assert_eq!(
+            pareto_front(&pts),
+            vec![(0.5, 9.0), (1.0, 5.0), (2.0, 1.0), (4.0, 0.5)]
+        );
+        assert!(pareto_front(&[(f64::NAN, 1.0)]).is_empty());
+    }
+
+    fn config(profile: &str) -> Config {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .unwrap()
+            .to_path_buf();
+        Config::load(&root, profile).unwrap()
+    }
+
+    #[test]
+    fn runs_equal_to_existing_stages_are_those_stages() {
+        for profile in ["quick", "paper"] {
+            let c = config(profile);
+            let dag = super::super::paper_dag(&c).unwrap();
+            let (bruns, bspread, pruns, _, _) = {
+                let mut st = bridges::stages(&c).unwrap();
+                st.extend(rubble_pile::stages(&c));
+                plan(&c, &st).unwrap()
+            };
+            let sys = &c.profile.bridges.gravity_check.system;
+            let s = c.profile.accuracy.bridge.seed;
+            let base = bruns.iter().find(|r| r.label == "base").unwrap();
+            assert_eq!(base.prep, format!("settle.{sys}.cs1.s{s}"), "{profile}");
+            assert_eq!(base.run, format!("pull.{sys}.cs1.s{s}"), "{profile}");
+            // The exact-gravity point is the gravity check's reference run.
+            let exact = bruns
+                .iter()
+                .find(|r| r.axis == "gravity" && r.fineness == 1.0)
+                .unwrap();
+            assert_eq!(
+                exact.prep,
+                format!("settle.{sys}.cs1.s{s}.gref"),
+                "{profile}"
+            );
+            assert_eq!(bspread.len(), c.profile.bridges.gravity_check.seeds.len());
+            // Every run's stages are in the DAG.
+            for r in bruns.iter().chain(&pruns) {
+                assert!(
+                    dag.stage(&r.prep).is_ok() && dag.stage(&r.run).is_ok(),
+                    "{}",
+                    r.label
+                );
+            }
+        }
+        // The quick aggregate is the quick profile's own seed-1 spin-up at the study's B.
+        let c = config("quick");
+        let mut st = bridges::stages(&c).unwrap();
+        st.extend(rubble_pile::stages(&c));
+        let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
+        let base = pruns.iter().find(|r| r.label == "base").unwrap();
+        assert_eq!(base.prep, "aggregate.s1");
+    }
+
+    /// The hold axis changes only the spin-up: it shares the base run's aggregate (the profile's
+    /// or the study's own) and its spin parameters differ from the base's by hold_s alone.
+    #[test]
+    fn a_longer_hold_spins_up_the_base_aggregate() {
+        for profile in ["quick", "paper"] {
+            let c = config(profile);
+            let mut st = bridges::stages(&c).unwrap();
+            st.extend(rubble_pile::stages(&c));
+            let (_, _, pruns, _, _) = plan(&c, &st).unwrap();
+            let base = pruns.iter().find(|r| r.label == "base").unwrap();
+            let f = c.profile.accuracy.pile.hold_factors[0];
+            let hold = pruns
+                .iter()
+                .find(|r| r.axis == "hold_s" && r.label != "base")
+                .unwrap_or_else(|| panic!("{profile}: no hold run"));
+            assert_eq!(hold.prep, base.prep, "{profile}");
+            assert_ne!(hold.run, base.run, "{profile}");
+            let k = PileKnobs {
+                hold_factor: Some(f),
+                ..Default::default()
+            };
+            let (a0, s0) = pile_params(&c, &PileKnobs::default());
+            let (a1, mut s1) = pile_params(&c, &k);
+            assert_eq!(a0, a1);
+            let h0 = s0["spin"]["hold_s"].as_f64().unwrap();
+            assert_eq!(s1["spin"]["hold_s"].as_f64(), Some(h0 * f));
+            s1["spin"]["hold_s"] = json!(h0);
+            assert_eq!(s0, s1);
+        }
+    }
+
+    #[test]
+    fn a_knob_changes_exactly_its_parameter() {
+        let c = config("paper");
+        let (s0, p0) = bridge_params(&c, &BridgeKnobs::default(), 1).unwrap();
+        let k = BridgeKnobs {
+            steps_per_contact: Some(100.0),
+            ..Default::default()
+        };
+        let (s1, p1) = bridge_params(&c, &k, 1).unwrap();
+        assert_eq!(p0, p1);
+        let mut s = s0.clone();
+        s["contact"]["steps_per_contact"] = json!(100.0);
+        assert_eq!(s, s1);
+        let k = BridgeKnobs {
+            kn_factor: Some(2.0),
+            ..Default::default()
+        };
+        let (s2, _) = bridge_params(&c, &k, 1).unwrap();
+        assert_eq!(
+            s2["contact"]["kn_n_m"],
+            json!(s0["contact"]["kn_n_m"].as_f64().unwrap() * 2.0)
+        );
+        assert_eq!(
+            s2["contact"]["kt_n_m"],
+            json!(s0["contact"]["kt_n_m"].as_f64().unwrap() * 2.0)
+        );
+    }
 }

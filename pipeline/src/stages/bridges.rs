@@ -216,7 +216,7 @@ impl Run {
     /// The contact parameters this run settles with. A `Mu` run never settles (its pull sets μ on
     /// the base packing, see `settled_as`).
     pub fn contact(&self, b: &BridgesConfig) -> ContactParams {
-        let mut c = b.contact.clone();
+        let mut c = b.contact;
         match self.variant {
             Variant::KnFactor(f) => {
                 c.kn_n_m *= f;

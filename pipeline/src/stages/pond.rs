@@ -77,7 +77,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
                         move |c: &Config| json!({"rate_factor": f, "pull": c.profile.pond.pull}),
                         pull_stage,
                     )
-                    .deps(&[sid.clone()]),
+                    .deps(std::slice::from_ref(&sid)),
                 );
                 pulls.push(id);
             }

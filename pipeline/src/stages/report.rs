@@ -1122,7 +1122,7 @@ fn rubble_pile_section(md: &mut String, r: &Value, source: &str) -> Result<()> {
             ens(row, "/axis_change_at_failure", 100.0),
             row["relaxed_holds"].as_f64().unwrap_or(f64::NAN),
             row["stable_holds"].as_f64().unwrap_or(f64::NAN),
-            format!(
+            format_args!(
                 "{} / {} / {}",
                 sig(row["min_relaxation_ratio"].as_f64().unwrap_or(f64::NAN)),
                 sig(row["median_relaxation_ratio"].as_f64().unwrap_or(f64::NAN)),

@@ -62,7 +62,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
                     move |c: &Config| json!({"bond_number": b, "spin": c.profile.rubble_pile.spin}),
                     spin_stage,
                 )
-                .deps(&[aid.clone()]),
+                .deps(std::slice::from_ref(&aid)),
             );
             all.push(sid);
         }
