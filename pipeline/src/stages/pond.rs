@@ -363,7 +363,8 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
     let mut containers = vec![];
     let mut base_onset = vec![];
     for (k, &r) in p.container_radii_m.iter().enumerate() {
-        let vs: Vec<Value> = seeds_of(&p.seeds, p.check_seeds.as_deref(), k)
+        let seeds = seeds_of(&p.seeds, p.check_seeds.as_deref(), k);
+        let vs: Vec<Value> = seeds
             .iter()
             .map(|&s| pull_values(r, s, 1.0))
             .collect::<Result<_>>()?;
@@ -372,7 +373,7 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
         struct Samples {
             samples: Vec<PullSample>,
         }
-        let holds: Vec<Value> = seeds_of(&p.seeds, p.check_seeds.as_deref(), k)
+        let holds: Vec<Value> = seeds
             .iter()
             .map(|&s| {
                 let rec: Samples = serde_json::from_slice(
@@ -697,11 +698,6 @@ mod tests {
         let ids: Vec<String> = stages(&c).iter().map(|s| s.id.clone()).collect();
         assert!(ids.iter().any(|i| i == "pond_pull.R0.7.s3"));
     }
-}
-
-#[cfg(test)]
-mod zero_pull_tests {
-    use super::*;
 
     fn at(t_s: f64, delta_f_n: f64, regolith_tension_n: f64, rise_m: f64) -> PullSample {
         PullSample {
