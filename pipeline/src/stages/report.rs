@@ -1367,7 +1367,7 @@ fn protocol_section(
         write!(md, " {title} |")?;
     }
     writeln!(md, "\n|---|{}", "---|".repeat(factor_cols.len()))?;
-    let paper_cone = 3.0 / std::f64::consts::PI * (std::f64::consts::PI / 3.0).sin();
+    let paper_cone = paper_cone_projection();
     writeln!(
         md,
         "| paper | — | (3/π) sin(π/3) = {} | 1/11.25 = {} | 4.5 | 1.56e-4 | 1.56e-4 |",
@@ -1410,6 +1410,12 @@ fn protocol_section(
             geometry_and_strength.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))?;
     }
     Ok(())
+}
+
+/// The paper's mean projection of tensile forces on the pull axis, (3/π) sin(π/3) (§4.3): the
+/// value both correction-factor tables set the measured one beside.
+fn paper_cone_projection() -> f64 {
+    3.0 / std::f64::consts::PI * (std::f64::consts::PI / 3.0).sin()
 }
 
 fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Result<()> {
@@ -1527,7 +1533,7 @@ fn bridges_section(md: &mut String, b: &Value, strength: Option<&Value>) -> Resu
         "### Correction factors at yield (§4.3), pooled over the layer series\n"
     )?;
     let pool = &b["layer_pool"];
-    let paper_cone = 3.0 / std::f64::consts::PI * (std::f64::consts::PI / 3.0).sin();
+    let paper_cone = paper_cone_projection();
     writeln!(md, "| factor | measured | paper |\n|---|---|---|")?;
     writeln!(
         md,
