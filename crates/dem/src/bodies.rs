@@ -72,6 +72,7 @@ impl Bodies {
     }
 
     /// Append a solid sphere of given density; returns its index.
+    #[allow(clippy::too_many_arguments)]
     pub fn push_sphere(
         &mut self,
         pos: DVec3,

@@ -56,7 +56,9 @@ pub enum ContactKind {
 /// Tangential slot.
 pub trait TangentialModel: Copy + Send + Sync + std::fmt::Debug {
     /// Tangential force on i given the relative contact velocity; updates the shear history.
-    /// `cap_n` is the Coulomb cap magnitude (μ already applied).
+    /// `fn_abs` is the normal force that bounds the Coulomb cap (μ is applied here). The
+    /// arguments are the quantities LAMMPS `gran/hooke/history` has at this point, one each.
+    #[allow(clippy::too_many_arguments)]
     fn force(
         &self,
         shear: &mut DVec3,

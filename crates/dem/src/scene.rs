@@ -1525,7 +1525,9 @@ fn run_generic<T: TangentialModel, C: CohesionModel>(
      -> Result<()> {
         let o = &scene.output;
         if let Some(w) = csv {
-            if (sim.steps % o.csv_every_steps == 0 || force_vtk) && csv_step != Some(sim.steps) {
+            if (sim.steps.is_multiple_of(o.csv_every_steps) || force_vtk)
+                && csv_step != Some(sim.steps)
+            {
                 csv_step = Some(sim.steps);
                 let cc = sim.contact_counts();
                 let mut line = format!(
@@ -1552,7 +1554,7 @@ fn run_generic<T: TangentialModel, C: CohesionModel>(
         }
         if let Some(d) = &dir {
             if o.vtk_every_steps > 0
-                && (sim.steps % o.vtk_every_steps == 0 || force_vtk)
+                && (sim.steps.is_multiple_of(o.vtk_every_steps) || force_vtk)
                 && vtk_step != Some(sim.steps)
             {
                 vtk_step = Some(sim.steps);

@@ -1018,7 +1018,7 @@ pub fn step<T: TangentialModel, C: CohesionModel>(
     if !final_integrate(bodies, ws, dt, world.terms.local_damping) {
         return Err(find_non_finite(bodies, step_index));
     }
-    if step_index % RUNAWAY_CHECK_EVERY == 0 {
+    if step_index.is_multiple_of(RUNAWAY_CHECK_EVERY) {
         check_runaway(bodies, &ws.nlist, dt, step_index)?;
         check_overlaps(bodies, world.pbc, ws, step_index)?;
     }
@@ -1689,8 +1689,8 @@ mod tests {
             let term = sim.terms.gravity.as_ref().unwrap();
             let mut full = vec![DVec3::ZERO; sim.bodies.len()];
             term.accelerations(&sim.bodies, &mut full);
-            for i in 0..2 {
-                assert_eq!(sim.ws.grav_acc[i], full[i], "heavy body {i}, step {s}");
+            for (i, (acc, exact)) in sim.ws.grav_acc.iter().zip(&full).take(2).enumerate() {
+                assert_eq!(acc, exact, "heavy body {i}, step {s}");
             }
             if (2..sim.bodies.len()).all(|i| sim.ws.grav_acc[i] == full[i]) {
                 current_at.push(s);

@@ -708,13 +708,8 @@ fn spin_up_kicks_about_centre_of_mass() {
     let mut sim =
         Simulation::new(b, law_nt(5.0, 0.0), vec![], terms, None, Some(0.01), 1e-3).unwrap();
     sim.run(150).unwrap(); // kicks at t = 0 and t = 1 s; no forces act
-    for i in 0..2 {
-        assert!(
-            (sim.bodies.vel[i] - expected[i]).length() < 1e-15,
-            "{} vs {}",
-            sim.bodies.vel[i],
-            expected[i]
-        );
+    for (v, e) in sim.bodies.vel.iter().zip(&expected).take(2) {
+        assert!((*v - *e).length() < 1e-15, "{v} vs {e}");
     }
 }
 

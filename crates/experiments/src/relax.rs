@@ -67,6 +67,9 @@ pub fn apply_damping<T: TangentialModel, C: CohesionModel>(
     sim.terms.local_damping = relax.local_damping.filter(|_| on);
 }
 
+/// What [`relax`] calls after every check: the simulation, the state and that check's E_r.
+pub type AfterCheck<'a, T, C> = dyn FnMut(&Simulation<T, C>, &RelaxState, f64) -> Result<()> + 'a;
+
 /// Runs `sim` check by check until E_r < threshold held for the verification window, or the
 /// time guard. `after_check` runs after every check's decision (progress bars, checkpoints:
 /// a checkpoint taken there resumes to the same bits).
@@ -74,7 +77,7 @@ pub fn relax<T: TangentialModel, C: CohesionModel>(
     sim: &mut Simulation<T, C>,
     relax: &Relax,
     state: &mut RelaxState,
-    after_check: &mut dyn FnMut(&Simulation<T, C>, &RelaxState, f64) -> Result<()>,
+    after_check: &mut AfterCheck<'_, T, C>,
 ) -> Result<RelaxEnd> {
     loop {
         sim.run(relax.every)?;

@@ -45,6 +45,9 @@ pub fn mass_moments(pos: &[DVec3], radius: &[f64], mass: &[f64], members: &[usiz
 
 /// Eigenvalues (ascending) and unit eigenvectors (columns, same order) of a symmetric 3×3
 /// matrix, by cyclic Jacobi rotations (converges to round-off in a few sweeps).
+// Each rotation loop updates two rows (or columns) at the same index: an iterator over one of
+// them would hide the pair.
+#[allow(clippy::needless_range_loop)]
 pub fn symmetric_eigen(m: DMat3) -> ([f64; 3], DMat3) {
     let mut a = m.to_cols_array_2d();
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
