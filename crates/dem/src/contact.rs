@@ -21,6 +21,7 @@
 //! cohesion model; wrapping a cohesion model in [`Adhesion`] with
 //! [`FrictionCap::AdhesiveNet`] selects the adhesive-contact convention instead (see there).
 
+use crate::lanes::{Lanes, V3};
 use glam::DVec3;
 
 /// Linear spring-dashpot normal model `F_n = k_n δ − m_eff γ_n v_n` (LAMMPS convention: γ_n
@@ -56,17 +57,19 @@ pub enum ContactKind {
 /// Tangential slot.
 pub trait TangentialModel: Copy + Send + Sync + std::fmt::Debug {
     /// Tangential force on i given the relative contact velocity; updates the shear history.
-    /// `cap_n` is the Coulomb cap magnitude (μ already applied).
-    fn force(
+    /// `fn_abs` is the normal force the Coulomb cap multiplies by μ. Written over [`Lanes`]:
+    /// one contact (`f64`) or four side by side, with the same bits per contact.
+    #[allow(clippy::too_many_arguments)]
+    fn force<S: Lanes>(
         &self,
-        shear: &mut DVec3,
-        vtr: DVec3,
-        del: DVec3,
-        rsqinv: f64,
-        meff: f64,
-        fn_abs: f64,
+        shear: &mut V3<S>,
+        vtr: V3<S>,
+        del: V3<S>,
+        rsqinv: S,
+        meff: S,
+        fn_abs: S,
         dt: f64,
-    ) -> DVec3;
+    ) -> V3<S>;
     /// Stiffness used for time-step selection (0 if none).
     fn stiffness(&self) -> f64;
     /// Elastic energy stored in the shear spring.
@@ -84,8 +87,17 @@ pub struct NoTangential;
 
 impl TangentialModel for NoTangential {
     #[inline(always)]
-    fn force(&self, _: &mut DVec3, _: DVec3, _: DVec3, _: f64, _: f64, _: f64, _: f64) -> DVec3 {
-        DVec3::ZERO
+    fn force<S: Lanes>(
+        &self,
+        _: &mut V3<S>,
+        _: V3<S>,
+        _: V3<S>,
+        _: S,
+        _: S,
+        _: S,
+        _: f64,
+    ) -> V3<S> {
+        V3::zero()
     }
     fn stiffness(&self) -> f64 {
         0.0
@@ -115,39 +127,37 @@ pub struct LinearHistory {
 
 impl TangentialModel for LinearHistory {
     #[inline(always)]
-    fn force(
+    fn force<S: Lanes>(
         &self,
-        shear: &mut DVec3,
-        vtr: DVec3,
-        del: DVec3,
-        rsqinv: f64,
-        meff: f64,
-        fn_abs: f64,
+        shear: &mut V3<S>,
+        vtr: V3<S>,
+        del: V3<S>,
+        rsqinv: S,
+        meff: S,
+        fn_abs: S,
         dt: f64,
-    ) -> DVec3 {
+    ) -> V3<S> {
         // LAMMPS order: increment, measure, project onto the tangent plane.
-        *shear += vtr * dt;
+        *shear = *shear + vtr.scale(S::splat(dt));
         // LAMMPS tests `shrmag != 0` with shrmag = |s|; |s| = sqrt(s·s) is 0 exactly when s·s is.
         let shrmag_sq = shear.length_squared();
         let rsht = shear.dot(del) * rsqinv;
-        *shear -= del * rsht;
-        let damp_t = meff * self.gamma_t_per_s;
-        let mut fs = -(*shear * self.kt_n_m + vtr * damp_t);
-        let fcap = self.mu * fn_abs;
+        *shear = *shear - del.scale(rsht);
+        let damp_t = meff * S::splat(self.gamma_t_per_s);
+        let fs = -(shear.scale(S::splat(self.kt_n_m)) + vtr.scale(damp_t));
+        let fcap = S::splat(self.mu) * fn_abs;
         // Sticking contacts (the common case) need no square root: compare squares.
         let fs_sq = fs.length_squared();
-        if fs_sq > fcap * fcap {
-            let fs_mag = fs_sq.sqrt();
-            if shrmag_sq != 0.0 {
-                let ratio = fcap / fs_mag;
-                let c = damp_t / self.kt_n_m;
-                *shear = (*shear + vtr * c) * ratio - vtr * c;
-                fs *= ratio;
-            } else {
-                fs = DVec3::ZERO;
-            }
-        }
-        fs
+        let slides = fs_sq.gt(fcap * fcap);
+        // Both outcomes, then a select: no branch, so a loop over contacts vectorises.
+        let ratio = fcap / fs_sq.sqrt();
+        let c = damp_t / S::splat(self.kt_n_m);
+        let vc = vtr.scale(c);
+        let loaded = shrmag_sq.ne(S::splat(0.0));
+        let rescaled = (*shear + vc).scale(ratio) - vc;
+        *shear = V3::select(S::and(slides, loaded), rescaled, *shear);
+        let capped = V3::select(loaded, fs.scale(ratio), V3::zero());
+        V3::select(slides, capped, fs)
     }
     fn stiffness(&self) -> f64 {
         self.kt_n_m
@@ -172,8 +182,8 @@ pub trait CohesionModel: Copy + Send + Sync + std::fmt::Debug {
     /// Extra distance beyond touching over which the attraction acts (0 = contact only).
     fn range_m(&self) -> f64;
     /// Attractive force magnitude \[N\] for surface gap `gap_m` (negative = overlap) and the
-    /// Derjaguin effective radius `r_eff_m` = r1 r2/(r1+r2).
-    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64;
+    /// Derjaguin effective radius `r_eff_m` = r1 r2/(r1+r2), per lane (see [`Lanes`]).
+    fn force<S: Lanes>(&self, gap_m: S, r_eff_m: S) -> S;
     /// Whether the model is active at all (lets the compiler drop the code for `NoCohesion`).
     const ACTIVE: bool;
     /// Which normal force bounds the contact's Coulomb friction. Every plain model keeps the
@@ -226,7 +236,7 @@ impl<C: CohesionModel> CohesionModel for Adhesion<C> {
         self.model.range_m()
     }
     #[inline(always)]
-    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64 {
+    fn force<S: Lanes>(&self, gap_m: S, r_eff_m: S) -> S {
         self.model.force(gap_m, r_eff_m)
     }
     #[inline(always)]
@@ -246,8 +256,8 @@ impl CohesionModel for NoCohesion {
         0.0
     }
     #[inline(always)]
-    fn force(&self, _: f64, _: f64) -> f64 {
-        0.0
+    fn force<S: Lanes>(&self, _: S, _: S) -> S {
+        S::splat(0.0)
     }
 }
 
@@ -268,12 +278,13 @@ impl CohesionModel for VanDerWaals {
         0.0
     }
     #[inline(always)]
-    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64 {
-        if gap_m <= 0.0 {
-            self.scale * self.hamaker_n_m * r_eff_m
-        } else {
-            0.0
-        }
+    fn force<S: Lanes>(&self, gap_m: S, r_eff_m: S) -> S {
+        let zero = S::splat(0.0);
+        S::select(
+            gap_m.le(zero),
+            S::splat(self.scale * self.hamaker_n_m) * r_eff_m,
+            zero,
+        )
     }
 }
 
@@ -294,12 +305,12 @@ impl CohesionModel for ConstantCohesion {
         self.range_m
     }
     #[inline(always)]
-    fn force(&self, gap_m: f64, _: f64) -> f64 {
-        if gap_m <= self.range_m {
-            self.force_n
-        } else {
-            0.0
-        }
+    fn force<S: Lanes>(&self, gap_m: S, _: S) -> S {
+        S::select(
+            gap_m.le(S::splat(self.range_m)),
+            S::splat(self.force_n),
+            S::splat(0.0),
+        )
     }
 }
 
@@ -312,6 +323,60 @@ pub struct ContactLaw<T: TangentialModel, C: CohesionModel> {
     pub tangential: T,
     /// Cohesion slot.
     pub cohesion: C,
+}
+
+/// [`ContactLaw::within_reach`]'s result, per lane.
+#[derive(Debug, Clone, Copy)]
+pub struct LaneOut<S: Lanes> {
+    /// Force on body i (body j gets −f).
+    pub f: V3<S>,
+    /// LAMMPS `tor` vector (see [`ContactOut::tor`]).
+    pub tor: V3<S>,
+    /// Net normal force (positive = compression).
+    pub fn_net: S,
+    /// The surfaces overlap.
+    pub touching: S::Mask,
+    /// The cohesion force is not zero.
+    pub pulls: S::Mask,
+}
+
+impl LaneOut<f64> {
+    /// The contact's classification.
+    pub fn kind(&self, _lane: usize) -> ContactKind {
+        ContactKind::of(self.touching, self.pulls, self.fn_net)
+    }
+}
+
+impl<S: crate::lanes::Quad> LaneOut<S> {
+    /// The four lanes' classifications.
+    #[inline(always)]
+    pub fn kinds4(&self) -> [ContactKind; 4] {
+        let (t, p, f) = (
+            S::mask4(self.touching),
+            S::mask4(self.pulls),
+            self.fn_net.to4(),
+        );
+        std::array::from_fn(|l| ContactKind::of(t[l], p[l], f[l]))
+    }
+}
+
+impl ContactKind {
+    /// A touching contact is in tension when its net normal force is negative; one that only
+    /// feels proximity cohesion is in tension when that pulls at all.
+    #[inline(always)]
+    pub(crate) fn of(touching: bool, pulls: bool, fn_net: f64) -> Self {
+        if touching {
+            if fn_net < 0.0 {
+                ContactKind::Tension
+            } else {
+                ContactKind::Compression
+            }
+        } else if pulls {
+            ContactKind::Tension
+        } else {
+            ContactKind::None
+        }
+    }
 }
 
 /// Result of one contact evaluation.
@@ -356,33 +421,62 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
             state.shear = DVec3::ZERO;
             return ContactOut::default();
         }
+        let mut shear = V3::from(state.shear);
+        let out = self.within_reach(
+            del.into(),
+            rsq,
+            radsum,
+            vr.into(),
+            wsum.into(),
+            meff,
+            r_eff,
+            &mut shear,
+            dt,
+        );
+        state.shear = shear.into();
+        ContactOut {
+            f: out.f.into(),
+            tor: out.tor.into(),
+            fn_net: out.fn_net,
+            kind: out.kind(0),
+        }
+    }
+
+    /// The law for contacts already known to lie within reach (`rsq` = |del|² < (radsum +
+    /// range)²), one or four at a time ([`Lanes`]): both the touching and the proximity-only
+    /// outcome are formed and each lane takes its own, so a lane gets the bits it would get
+    /// alone. `shear` is the history, updated (zero for a lane that does not touch).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn within_reach<S: Lanes>(
+        &self,
+        del: V3<S>,
+        rsq: S,
+        radsum: S,
+        vr: V3<S>,
+        wsum: V3<S>,
+        meff: S,
+        r_eff: S,
+        shear: &mut V3<S>,
+        dt: f64,
+    ) -> LaneOut<S> {
+        let zero = S::splat(0.0);
         let r = rsq.sqrt();
-        let rinv = 1.0 / r;
+        let rinv = S::splat(1.0) / r;
         let rsqinv = rinv * rinv;
         let fcoh = if C::ACTIVE {
             self.cohesion.force(r - radsum, r_eff)
         } else {
-            0.0
+            zero
         };
-        if rsq >= radsum * radsum {
-            // Proximity cohesion only (no touching, no history).
-            state.shear = DVec3::ZERO;
-            if fcoh == 0.0 {
-                return ContactOut::default();
-            }
-            return ContactOut {
-                f: del * (-fcoh * rinv),
-                tor: DVec3::ZERO,
-                fn_net: -fcoh,
-                kind: ContactKind::Tension,
-            };
-        }
+        let touching = rsq.lt(radsum * radsum);
+        // Touching: spring-dashpot, friction, cohesion.
         let vnnr = vr.dot(del);
-        let vn = del * (vnnr * rsqinv);
+        let vn = del.scale(vnnr * rsqinv);
         let vt = vr - vn;
-        let damp = meff * self.normal.gamma_n_per_s * vnnr * rsqinv;
-        let ccel = self.normal.kn_n_m * (radsum - r) * rinv - damp;
-        let wr = wsum * rinv;
+        let damp = meff * S::splat(self.normal.gamma_n_per_s) * vnnr * rsqinv;
+        let ccel = S::splat(self.normal.kn_n_m) * (radsum - r) * rinv - damp;
+        let wr = wsum.scale(rinv);
         let vtr = vt + del.cross(wr);
         // Coulomb cap F_n,crit (see `FrictionCap`); the default is a compile-time constant.
         let fn_crit = if C::ACTIVE && self.cohesion.friction_cap() == FrictionCap::AdhesiveNet {
@@ -392,19 +486,21 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
         };
         let fs = self
             .tangential
-            .force(&mut state.shear, vtr, del, rsqinv, meff, fn_crit, dt);
-        let fn_net = ccel * r - fcoh;
-        let f = del * (ccel - fcoh * rinv) + fs;
-        let tor = del.cross(fs) * rinv;
-        ContactOut {
-            f,
-            tor,
-            fn_net,
-            kind: if fn_net < 0.0 {
-                ContactKind::Tension
-            } else {
-                ContactKind::Compression
-            },
+            .force(shear, vtr, del, rsqinv, meff, fn_crit, dt);
+        let fn_touch = ccel * r - fcoh;
+        let f_touch = del.scale(ccel - fcoh * rinv) + fs;
+        let tor = del.cross(fs).scale(rinv);
+        // Proximity cohesion only (no touching, no history); nothing at all where it is zero.
+        let pulls = fcoh.ne(zero);
+        let f_near = V3::select(pulls, del.scale(-fcoh * rinv), V3::zero());
+        let fn_near = S::select(pulls, -fcoh, zero);
+        *shear = V3::select(touching, *shear, V3::zero());
+        LaneOut {
+            f: V3::select(touching, f_touch, f_near),
+            tor: V3::select(touching, tor, V3::zero()),
+            fn_net: S::select(touching, fn_touch, fn_near),
+            touching,
+            pulls,
         }
     }
 
@@ -433,6 +529,42 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
         let meff = 1.0 / (inv_mi + inv_mj);
         let r_eff = if C::ACTIVE { ri * rj / radsum } else { 0.0 };
         self.evaluate(del, radsum, vr, wsum, meff, r_eff, state, dt)
+    }
+
+    /// [`Self::evaluate_pair`] for pairs within reach, four at a time (or one): the pair pass's
+    /// kernel. Same operations per lane as the scalar call, so the same bits.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn pairs_within_reach<S: Lanes>(
+        &self,
+        del: V3<S>,
+        ri: S,
+        rj: S,
+        vr: V3<S>,
+        wsum: V3<S>,
+        inv_mi: S,
+        inv_mj: S,
+        shear: &mut V3<S>,
+        dt: f64,
+    ) -> LaneOut<S> {
+        let radsum = ri + rj;
+        let meff = S::splat(1.0) / (inv_mi + inv_mj);
+        let r_eff = if C::ACTIVE {
+            ri * rj / radsum
+        } else {
+            S::splat(0.0)
+        };
+        self.within_reach(
+            del,
+            del.length_squared(),
+            radsum,
+            vr,
+            wsum,
+            meff,
+            r_eff,
+            shear,
+            dt,
+        )
     }
 
     /// Elastic energy stored in a contact (normal spring ½ k_n δ² plus shear spring).

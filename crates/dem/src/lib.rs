@@ -17,6 +17,7 @@ pub mod bodies;
 pub mod contact;
 pub mod error;
 pub mod gravity;
+pub mod lanes;
 pub mod neighbor;
 pub mod pool;
 pub mod rng;

@@ -12,6 +12,7 @@ use crate::contact::{
 };
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
+use crate::lanes::{Quad, F4, V3};
 use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
 use crate::terms::{CentralHarmonic, ExternalLoad, LocalDamping, SpinUp, ViscousDamping};
 use crate::walls::Wall;
@@ -437,7 +438,7 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
                 return;
             }
             let _ = avx2;
-            block_task(&ctx, t);
+            block_task::<F4, T, C>(&ctx, t);
         });
 }
 
@@ -514,11 +515,14 @@ unsafe fn block_task_avx2<T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
 ) {
-    block_task(ctx, t)
+    block_task::<crate::lanes::F4Avx, T, C>(ctx, t)
 }
 
 #[inline(always)]
-fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t: BlockTask<'_>) {
+fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
+    ctx: &BlockCtx<'_, T, C>,
+    t: BlockTask<'_>,
+) {
     let BlockCtx {
         law,
         law_nc,
@@ -558,50 +562,58 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
             let mut c = 0;
             let pik = &pi[p0..p0 + st.len()];
             let pjk = &pj[p0..p0 + st.len()];
-            for (q, st) in st.iter_mut().enumerate() {
+            let mut out = BlockOut {
+                b0,
+                pik,
+                pjk,
+                st,
+                fnv,
+                kd,
+                fblk,
+                tblk,
+                cr,
+            };
+            // Pairs within reach wait here and are evaluated four at a time (`eval_group`), then
+            // added in pair order; a pair out of reach adds nothing, so every sum is the
+            // pair-by-pair pass's, bit for bit.
+            let mut group = PairGroup::default();
+            for q in 0..out.st.len() {
                 let i = pik[q] as usize;
                 let j = pjk[q] as usize;
                 let (xi, xj) = (hx[i], hx[j]);
                 let del = mi.sep(xi.x, xj.x);
-                let (ri, rj) = (xi.r, xj.r);
                 let lj = j - b0;
                 // Most list pairs do not interact: reject before loading velocities.
-                let reach = ri + rj + law.range_m();
+                let reach = xi.r + xj.r + law.range_m();
                 if del.length_squared() >= reach * reach {
-                    st.shear = DVec3::ZERO;
-                    fnv[q] = 0.0;
-                    kd[q] = ContactKind::None;
+                    out.st[q].shear = DVec3::ZERO;
+                    out.fnv[q] = 0.0;
+                    out.kd[q] = ContactKind::None;
                     if lj >= nb {
-                        cr[c] = (DVec3::ZERO, DVec3::ZERO);
+                        out.cr[c] = (DVec3::ZERO, DVec3::ZERO);
                         c += 1;
                     }
                     continue;
                 }
-                let (vi, vj) = (&hv[i], &hv[j]);
-                let out = law.evaluate_pair(
-                    del,
-                    ri,
-                    rj,
-                    vi.v - vj.v,
-                    vi.wr + vj.wr,
-                    vi.inv_mass,
-                    vj.inv_mass,
-                    st,
-                    dt,
-                );
-                fnv[q] = out.fn_net;
-                kd[q] = out.kind;
-                let li = i - b0;
-                fblk[li] += out.f;
-                tblk[li] -= out.tor * ri;
-                if lj < nb {
-                    fblk[lj] -= out.f;
-                    tblk[lj] -= out.tor * rj;
-                } else {
-                    cr[c] = (out.f, out.tor * rj);
+                let slot = if lj >= nb {
                     c += 1;
+                    (c - 1) as u32
+                } else {
+                    NO_SLOT
+                };
+                group.q[group.n] = q as u32;
+                group.slot[group.n] = slot;
+                group.del[group.n] = del;
+                group.n += 1;
+                if group.n == 4 {
+                    eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
+                    group.n = 0;
                 }
             }
+            if group.n > 0 {
+                eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
+            }
+            let BlockOut { fblk, tblk, .. } = out;
             // Walls and body-force terms of the block's own bodies.
             for l in 0..nb {
                 let b = b0 + l;
@@ -664,6 +676,84 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                 fblk[l] = fb;
                 tblk[l] = tb;
             }
+        }
+    }
+}
+
+/// A pair's cross slot when its second body lies in the block (see `BODY_BLOCK`).
+const NO_SLOT: u32 = u32::MAX;
+
+/// Up to four pairs within reach, waiting for [`eval_group`]: their index in the block, cross
+/// slot and separation.
+#[derive(Default)]
+struct PairGroup {
+    n: usize,
+    q: [u32; 4],
+    slot: [u32; 4],
+    del: [DVec3; 4],
+}
+
+/// What the pair pass writes for one block.
+struct BlockOut<'a> {
+    b0: usize,
+    pik: &'a [u32],
+    pjk: &'a [u32],
+    st: &'a mut [ContactState],
+    fnv: &'a mut [f64],
+    kd: &'a mut [ContactKind],
+    fblk: &'a mut [DVec3],
+    tblk: &'a mut [DVec3],
+    cr: &'a mut [(DVec3, DVec3)],
+}
+
+/// The contact law for the `g.n` pairs of a group side by side ([`F4`]; the lanes past `g.n`
+/// repeat the first pair and are dropped), then each pair's history, outputs and force shares,
+/// in group (= pair) order. Each lane runs the scalar law's operations in its order, so a pair
+/// gets the bits it would get alone.
+#[inline(always)]
+fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
+    law: &ContactLaw<T, C>,
+    g: &PairGroup,
+    hx: &[HotPos],
+    hv: &[HotVel],
+    o: &mut BlockOut<'_>,
+    dt: f64,
+) {
+    let lane = |l: usize| if l < g.n { l } else { 0 };
+    let q: [usize; 4] = std::array::from_fn(|l| g.q[lane(l)] as usize);
+    let i: [usize; 4] = std::array::from_fn(|l| o.pik[q[l]] as usize);
+    let j: [usize; 4] = std::array::from_fn(|l| o.pjk[q[l]] as usize);
+    let (hxi, hxj) = (i.map(|b| &hx[b]), j.map(|b| &hx[b]));
+    let (hvi, hvj) = (i.map(|b| &hv[b]), j.map(|b| &hv[b]));
+    let del = V3::<S>::from4(std::array::from_fn(|l| g.del[lane(l)]));
+    let ri = S::from4(hxi.map(|h| h.r));
+    let rj = S::from4(hxj.map(|h| h.r));
+    let vr = V3::<S>::from4(hvi.map(|h| h.v)) - V3::from4(hvj.map(|h| h.v));
+    let wsum = V3::<S>::from4(hvi.map(|h| h.wr)) + V3::from4(hvj.map(|h| h.wr));
+    let (imi, imj) = (
+        S::from4(hvi.map(|h| h.inv_mass)),
+        S::from4(hvj.map(|h| h.inv_mass)),
+    );
+    let mut shear = V3::<S>::from4(q.map(|q| o.st[q].shear));
+    let out = law.pairs_within_reach(del, ri, rj, vr, wsum, imi, imj, &mut shear, dt);
+    // `tor · r_i`, `tor · r_j` per lane: the scalar pass's `out.tor * ri` component by component.
+    let (tor_i, tor_j) = (out.tor.scale(ri).to4(), out.tor.scale(rj).to4());
+    let (shear, f, fn_net, kind) = (shear.to4(), out.f.to4(), out.fn_net.to4(), out.kinds4());
+    for l in 0..g.n {
+        let q = q[l];
+        o.st[q].shear = shear[l];
+        o.fnv[q] = fn_net[l];
+        o.kd[q] = kind[l];
+        let li = i[l] - o.b0;
+        o.fblk[li] += f[l];
+        o.tblk[li] -= tor_i[l];
+        let slot = g.slot[l];
+        if slot == NO_SLOT {
+            let lj = j[l] - o.b0;
+            o.fblk[lj] -= f[l];
+            o.tblk[lj] -= tor_j[l];
+        } else {
+            o.cr[slot as usize] = (f[l], tor_j[l]);
         }
     }
 }

@@ -19,8 +19,9 @@ impl<C: CohesionModel> CohesionModel for Counted<C> {
     fn range_m(&self) -> f64 {
         self.inner.range_m()
     }
-    fn force(&self, gap_m: f64, r_eff_m: f64) -> f64 {
-        self.calls.fetch_add(1, Ordering::Relaxed);
+    fn force<S: rubble_dem::lanes::Lanes>(&self, gap_m: S, r_eff_m: S) -> S {
+        // One call evaluates S::N contacts side by side.
+        self.calls.fetch_add(S::N as u64, Ordering::Relaxed);
         self.inner.force(gap_m, r_eff_m)
     }
     fn friction_cap(&self) -> FrictionCap {
