@@ -334,6 +334,12 @@ pub trait Quad: Lanes {
     fn to4(self) -> [f64; 4];
     /// A mask as booleans.
     fn mask4(m: Self::Mask) -> [bool; 4];
+    /// Four records of four `f64` each (one per lane) as four lane vectors: vector `c` holds
+    /// element `c` of every record.
+    ///
+    /// # Safety
+    /// Each pointer must point to four readable, 32-byte-aligned `f64`.
+    unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4];
 }
 
 impl Quad for F4 {
@@ -348,6 +354,12 @@ impl Quad for F4 {
     #[inline(always)]
     fn mask4(m: M4) -> [bool; 4] {
         m.0
+    }
+    #[inline(always)]
+    unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4] {
+        // SAFETY: the caller's contract.
+        let r = rows.map(|p| unsafe { p.cast::<[f64; 4]>().read() });
+        std::array::from_fn(|c| F4(std::array::from_fn(|l| r[l][c])))
     }
 }
 
@@ -477,6 +489,21 @@ mod avx {
         fn mask4(m: M4Avx) -> [bool; 4] {
             let bits = unsafe { _mm256_movemask_pd(m.0) };
             std::array::from_fn(|l| bits >> l & 1 == 1)
+        }
+        #[inline(always)]
+        unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4] {
+            // SAFETY: the caller's contract (aligned, readable records); AVX as above.
+            unsafe {
+                let [a, b, c, d] = rows.map(|p| _mm256_load_pd(p));
+                let (t0, t1) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                let (t2, t3) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+                [
+                    F4Avx(_mm256_permute2f128_pd::<0x20>(t0, t2)),
+                    F4Avx(_mm256_permute2f128_pd::<0x20>(t1, t3)),
+                    F4Avx(_mm256_permute2f128_pd::<0x31>(t0, t2)),
+                    F4Avx(_mm256_permute2f128_pd::<0x31>(t1, t3)),
+                ]
+            }
         }
     }
 }

@@ -723,17 +723,38 @@ fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
     let q: [usize; 4] = std::array::from_fn(|l| g.q[lane(l)] as usize);
     let i: [usize; 4] = std::array::from_fn(|l| o.pik[q[l]] as usize);
     let j: [usize; 4] = std::array::from_fn(|l| o.pjk[q[l]] as usize);
-    let (hxi, hxj) = (i.map(|b| &hx[b]), j.map(|b| &hx[b]));
-    let (hvi, hvj) = (i.map(|b| &hv[b]), j.map(|b| &hv[b]));
     let del = V3::<S>::from4(std::array::from_fn(|l| g.del[lane(l)]));
-    let ri = S::from4(hxi.map(|h| h.r));
-    let rj = S::from4(hxj.map(|h| h.r));
-    let vr = V3::<S>::from4(hvi.map(|h| h.v)) - V3::from4(hvj.map(|h| h.v));
-    let wsum = V3::<S>::from4(hvi.map(|h| h.wr)) + V3::from4(hvj.map(|h| h.wr));
-    let (imi, imj) = (
-        S::from4(hvi.map(|h| h.inv_mass)),
-        S::from4(hvj.map(|h| h.inv_mass)),
-    );
+    // SAFETY: `HotPos` is `repr(C, align(32))` of four f64 (x, y, z, r), `HotVel`
+    // `repr(C, align(64))` of eight (v, 1/m, ω r, pad); `i` and `j` index `hx` and `hv`
+    // (checked here).
+    assert!(i.iter().chain(&j).all(|&b| b < hx.len() && b < hv.len()));
+    let rows = |b: [usize; 4], k: usize| -> [*const f64; 4] {
+        b.map(|b| (&hv[b] as *const HotVel).cast::<f64>().wrapping_add(k))
+    };
+    let [_, _, _, ri] = unsafe { S::transpose(i.map(|b| (&hx[b] as *const HotPos).cast())) };
+    let [_, _, _, rj] = unsafe { S::transpose(j.map(|b| (&hx[b] as *const HotPos).cast())) };
+    let [vix, viy, viz, imi] = unsafe { S::transpose(rows(i, 0)) };
+    let [vjx, vjy, vjz, imj] = unsafe { S::transpose(rows(j, 0)) };
+    let [wix, wiy, wiz, _] = unsafe { S::transpose(rows(i, 4)) };
+    let [wjx, wjy, wjz, _] = unsafe { S::transpose(rows(j, 4)) };
+    let vr = V3 {
+        x: vix,
+        y: viy,
+        z: viz,
+    } - V3 {
+        x: vjx,
+        y: vjy,
+        z: vjz,
+    };
+    let wsum = V3 {
+        x: wix,
+        y: wiy,
+        z: wiz,
+    } + V3 {
+        x: wjx,
+        y: wjy,
+        z: wjz,
+    };
     let mut shear = V3::<S>::from4(q.map(|q| o.st[q].shear));
     let out = law.pairs_within_reach(del, ri, rj, vr, wsum, imi, imj, &mut shear, dt);
     // `tor · r_i`, `tor · r_j` per lane: the scalar pass's `out.tor * ri` component by component.
