@@ -334,12 +334,29 @@ pub trait Quad: Lanes {
     fn to4(self) -> [f64; 4];
     /// A mask as booleans.
     fn mask4(m: Self::Mask) -> [bool; 4];
+    /// Four lane vectors as four rows: row `l` holds lane `l` of every vector (a 4×4
+    /// transpose, its own inverse).
+    fn transpose4(v: [Self; 4]) -> [Self; 4];
+    /// Four `f64` from memory.
+    ///
+    /// # Safety
+    /// `p` must point to four readable, 32-byte-aligned `f64`.
+    unsafe fn load(p: *const f64) -> Self;
+    /// Four `f64` to memory.
+    ///
+    /// # Safety
+    /// `p` must point to four writable, 32-byte-aligned `f64`.
+    unsafe fn store(self, p: *mut f64);
     /// Four records of four `f64` each (one per lane) as four lane vectors: vector `c` holds
     /// element `c` of every record.
     ///
     /// # Safety
     /// Each pointer must point to four readable, 32-byte-aligned `f64`.
-    unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4];
+    #[inline(always)]
+    unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4] {
+        // SAFETY: the caller's contract.
+        Self::transpose4(rows.map(|p| unsafe { Self::load(p) }))
+    }
 }
 
 impl Quad for F4 {
@@ -356,10 +373,18 @@ impl Quad for F4 {
         m.0
     }
     #[inline(always)]
-    unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4] {
+    fn transpose4(v: [Self; 4]) -> [Self; 4] {
+        std::array::from_fn(|c| F4(std::array::from_fn(|l| v[l].0[c])))
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f64) -> Self {
         // SAFETY: the caller's contract.
-        let r = rows.map(|p| unsafe { p.cast::<[f64; 4]>().read() });
-        std::array::from_fn(|c| F4(std::array::from_fn(|l| r[l][c])))
+        F4(unsafe { p.cast::<[f64; 4]>().read() })
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f64) {
+        // SAFETY: the caller's contract.
+        unsafe { p.cast::<[f64; 4]>().write(self.0) }
     }
 }
 
@@ -491,10 +516,20 @@ mod avx {
             std::array::from_fn(|l| bits >> l & 1 == 1)
         }
         #[inline(always)]
-        unsafe fn transpose(rows: [*const f64; 4]) -> [Self; 4] {
-            // SAFETY: the caller's contract (aligned, readable records); AVX as above.
+        unsafe fn load(p: *const f64) -> Self {
+            // SAFETY: the caller's contract; AVX as above.
+            F4Avx(unsafe { _mm256_load_pd(p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut f64) {
+            // SAFETY: the caller's contract; AVX as above.
+            unsafe { _mm256_store_pd(p, self.0) }
+        }
+        #[inline(always)]
+        fn transpose4(v: [Self; 4]) -> [Self; 4] {
+            // SAFETY: AVX as above (register shuffles only).
             unsafe {
-                let [a, b, c, d] = rows.map(|p| _mm256_load_pd(p));
+                let [a, b, c, d] = v.map(|v| v.0);
                 let (t0, t1) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
                 let (t2, t3) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
                 [

@@ -557,8 +557,9 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
             let b0 = k * BODY_BLOCK;
             let p0 = bps[k] as usize;
             let nb = fblk.len();
-            fblk.fill(DVec3::ZERO);
-            tblk.fill(DVec3::ZERO);
+            // The block's sums in 32-byte rows (x, y, z, unused), one vector add per share.
+            let mut acc_f = Rows([[0.0; 4]; BODY_BLOCK]);
+            let mut acc_t = Rows([[0.0; 4]; BODY_BLOCK]);
             let mut c = 0;
             let pik = &pi[p0..p0 + st.len()];
             let pjk = &pj[p0..p0 + st.len()];
@@ -569,8 +570,8 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
                 st,
                 fnv,
                 kd,
-                fblk,
-                tblk,
+                acc_f: &mut acc_f,
+                acc_t: &mut acc_t,
                 cr,
             };
             // Pairs within reach wait here and are evaluated four at a time (`eval_group`), then
@@ -613,7 +614,12 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
             if group.n > 0 {
                 eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
             }
-            let BlockOut { fblk, tblk, .. } = out;
+            drop(out);
+            for (l, (f, t)) in fblk.iter_mut().zip(tblk.iter_mut()).enumerate() {
+                let (a, b) = (acc_f.0[l], acc_t.0[l]);
+                *f = DVec3::new(a[0], a[1], a[2]);
+                *t = DVec3::new(b[0], b[1], b[2]);
+            }
             // Walls and body-force terms of the block's own bodies.
             for l in 0..nb {
                 let b = b0 + l;
@@ -701,9 +707,24 @@ struct BlockOut<'a> {
     st: &'a mut [ContactState],
     fnv: &'a mut [f64],
     kd: &'a mut [ContactKind],
-    fblk: &'a mut [DVec3],
-    tblk: &'a mut [DVec3],
+    acc_f: &'a mut Rows,
+    acc_t: &'a mut Rows,
     cr: &'a mut [(DVec3, DVec3)],
+}
+
+/// A block's force (or torque) sums, one aligned 32-byte row (x, y, z, unused) per body.
+#[repr(C, align(32))]
+struct Rows([[f64; 4]; BODY_BLOCK]);
+
+/// `row ← row + v` (or `− v`) in one vector operation; the unused fourth lane takes whatever.
+#[inline(always)]
+fn add_row<S: Quad>(row: &mut [f64; 4], v: S, subtract: bool) {
+    // SAFETY: a `Rows` row is four aligned, readable and writable f64.
+    unsafe {
+        let r = S::load(row.as_ptr());
+        let sum = if subtract { r - v } else { r + v };
+        sum.store(row.as_mut_ptr());
+    }
 }
 
 /// The contact law for the `g.n` pairs of a group side by side ([`F4`]; the lanes past `g.n`
@@ -757,24 +778,30 @@ fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
     };
     let mut shear = V3::<S>::from4(q.map(|q| o.st[q].shear));
     let out = law.pairs_within_reach(del, ri, rj, vr, wsum, imi, imj, &mut shear, dt);
+    let (shear, fn_net, kind) = (shear.to4(), out.fn_net.to4(), out.kinds4());
+    let zero = S::splat(0.0);
     // `tor · r_i`, `tor · r_j` per lane: the scalar pass's `out.tor * ri` component by component.
-    let (tor_i, tor_j) = (out.tor.scale(ri).to4(), out.tor.scale(rj).to4());
-    let (shear, f, fn_net, kind) = (shear.to4(), out.f.to4(), out.fn_net.to4(), out.kinds4());
+    let ti = out.tor.scale(ri);
+    let tj = out.tor.scale(rj);
+    let f_rows = S::transpose4([out.f.x, out.f.y, out.f.z, zero]);
+    let ti_rows = S::transpose4([ti.x, ti.y, ti.z, zero]);
+    let tj_rows = S::transpose4([tj.x, tj.y, tj.z, zero]);
     for l in 0..g.n {
         let q = q[l];
         o.st[q].shear = shear[l];
         o.fnv[q] = fn_net[l];
         o.kd[q] = kind[l];
         let li = i[l] - o.b0;
-        o.fblk[li] += f[l];
-        o.tblk[li] -= tor_i[l];
+        add_row(&mut o.acc_f.0[li], f_rows[l], false);
+        add_row(&mut o.acc_t.0[li], ti_rows[l], true);
         let slot = g.slot[l];
         if slot == NO_SLOT {
             let lj = j[l] - o.b0;
-            o.fblk[lj] -= f[l];
-            o.tblk[lj] -= tor_j[l];
+            add_row(&mut o.acc_f.0[lj], f_rows[l], true);
+            add_row(&mut o.acc_t.0[lj], tj_rows[l], true);
         } else {
-            o.cr[slot as usize] = (f[l], tor_j[l]);
+            let (f, t) = (f_rows[l].to4(), tj_rows[l].to4());
+            o.cr[slot as usize] = (DVec3::new(f[0], f[1], f[2]), DVec3::new(t[0], t[1], t[2]));
         }
     }
 }
