@@ -12,6 +12,7 @@ use crate::contact::{
 };
 use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
+use crate::lanes::{Quad, F4, V3};
 use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
 use crate::terms::{CentralHarmonic, ExternalLoad, LocalDamping, SpinUp, ViscousDamping};
 use crate::walls::Wall;
@@ -437,7 +438,7 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
                 return;
             }
             let _ = avx2;
-            block_task(&ctx, t);
+            block_task::<F4, T, C>(&ctx, t);
         });
 }
 
@@ -514,11 +515,14 @@ unsafe fn block_task_avx2<T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
 ) {
-    block_task(ctx, t)
+    block_task::<crate::lanes::F4Avx, T, C>(ctx, t)
 }
 
 #[inline(always)]
-fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t: BlockTask<'_>) {
+fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
+    ctx: &BlockCtx<'_, T, C>,
+    t: BlockTask<'_>,
+) {
     let BlockCtx {
         law,
         law_nc,
@@ -553,54 +557,67 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
             let b0 = k * BODY_BLOCK;
             let p0 = bps[k] as usize;
             let nb = fblk.len();
-            fblk.fill(DVec3::ZERO);
-            tblk.fill(DVec3::ZERO);
+            // The block's sums in 32-byte rows (x, y, z, unused), one vector add per share.
+            let mut acc_f = Rows([[0.0; 4]; BODY_BLOCK]);
+            let mut acc_t = Rows([[0.0; 4]; BODY_BLOCK]);
             let mut c = 0;
             let pik = &pi[p0..p0 + st.len()];
             let pjk = &pj[p0..p0 + st.len()];
-            for (q, st) in st.iter_mut().enumerate() {
+            let mut out = BlockOut {
+                b0,
+                pik,
+                pjk,
+                st,
+                fnv,
+                kd,
+                acc_f: &mut acc_f,
+                acc_t: &mut acc_t,
+                cr,
+            };
+            // Pairs within reach wait here and are evaluated four at a time (`eval_group`), then
+            // added in pair order; a pair out of reach adds nothing, so every sum is the
+            // pair-by-pair pass's, bit for bit.
+            let mut group = PairGroup::default();
+            for q in 0..out.st.len() {
                 let i = pik[q] as usize;
                 let j = pjk[q] as usize;
                 let (xi, xj) = (hx[i], hx[j]);
                 let del = mi.sep(xi.x, xj.x);
-                let (ri, rj) = (xi.r, xj.r);
                 let lj = j - b0;
                 // Most list pairs do not interact: reject before loading velocities.
-                let reach = ri + rj + law.range_m();
+                let reach = xi.r + xj.r + law.range_m();
                 if del.length_squared() >= reach * reach {
-                    st.shear = DVec3::ZERO;
-                    fnv[q] = 0.0;
-                    kd[q] = ContactKind::None;
+                    out.st[q].shear = DVec3::ZERO;
+                    out.fnv[q] = 0.0;
+                    out.kd[q] = ContactKind::None;
                     if lj >= nb {
-                        cr[c] = (DVec3::ZERO, DVec3::ZERO);
+                        out.cr[c] = (DVec3::ZERO, DVec3::ZERO);
                         c += 1;
                     }
                     continue;
                 }
-                let (vi, vj) = (&hv[i], &hv[j]);
-                let out = law.evaluate_pair(
-                    del,
-                    ri,
-                    rj,
-                    vi.v - vj.v,
-                    vi.wr + vj.wr,
-                    vi.inv_mass,
-                    vj.inv_mass,
-                    st,
-                    dt,
-                );
-                fnv[q] = out.fn_net;
-                kd[q] = out.kind;
-                let li = i - b0;
-                fblk[li] += out.f;
-                tblk[li] -= out.tor * ri;
-                if lj < nb {
-                    fblk[lj] -= out.f;
-                    tblk[lj] -= out.tor * rj;
-                } else {
-                    cr[c] = (out.f, out.tor * rj);
+                let slot = if lj >= nb {
                     c += 1;
+                    (c - 1) as u32
+                } else {
+                    NO_SLOT
+                };
+                group.q[group.n] = q as u32;
+                group.slot[group.n] = slot;
+                group.del[group.n] = del;
+                group.n += 1;
+                if group.n == 4 {
+                    eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
+                    group.n = 0;
                 }
+            }
+            if group.n > 0 {
+                eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
+            }
+            for (l, (f, t)) in fblk.iter_mut().zip(tblk.iter_mut()).enumerate() {
+                let (a, b) = (acc_f.0[l], acc_t.0[l]);
+                *f = DVec3::new(a[0], a[1], a[2]);
+                *t = DVec3::new(b[0], b[1], b[2]);
             }
             // Walls and body-force terms of the block's own bodies.
             for l in 0..nb {
@@ -664,6 +681,126 @@ fn block_task<T: TangentialModel, C: CohesionModel>(ctx: &BlockCtx<'_, T, C>, t:
                 fblk[l] = fb;
                 tblk[l] = tb;
             }
+        }
+    }
+}
+
+/// A pair's cross slot when its second body lies in the block (see `BODY_BLOCK`).
+const NO_SLOT: u32 = u32::MAX;
+
+/// Up to four pairs within reach, waiting for [`eval_group`]: their index in the block, cross
+/// slot and separation.
+#[derive(Default)]
+struct PairGroup {
+    n: usize,
+    q: [u32; 4],
+    slot: [u32; 4],
+    del: [DVec3; 4],
+}
+
+/// What the pair pass writes for one block.
+struct BlockOut<'a> {
+    b0: usize,
+    pik: &'a [u32],
+    pjk: &'a [u32],
+    st: &'a mut [ContactState],
+    fnv: &'a mut [f64],
+    kd: &'a mut [ContactKind],
+    acc_f: &'a mut Rows,
+    acc_t: &'a mut Rows,
+    cr: &'a mut [(DVec3, DVec3)],
+}
+
+/// A block's force (or torque) sums, one aligned 32-byte row (x, y, z, unused) per body.
+#[repr(C, align(32))]
+struct Rows([[f64; 4]; BODY_BLOCK]);
+
+/// `row ← row + v` (or `− v`) in one vector operation; the unused fourth lane takes whatever.
+#[inline(always)]
+fn add_row<S: Quad>(row: &mut [f64; 4], v: S, subtract: bool) {
+    // SAFETY: a `Rows` row is four aligned, readable and writable f64.
+    unsafe {
+        let r = S::load(row.as_ptr());
+        let sum = if subtract { r - v } else { r + v };
+        sum.store(row.as_mut_ptr());
+    }
+}
+
+/// The contact law for the `g.n` pairs of a group side by side ([`F4`]; the lanes past `g.n`
+/// repeat the first pair and are dropped), then each pair's history, outputs and force shares,
+/// in group (= pair) order. Each lane runs the scalar law's operations in its order, so a pair
+/// gets the bits it would get alone.
+#[inline(always)]
+fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
+    law: &ContactLaw<T, C>,
+    g: &PairGroup,
+    hx: &[HotPos],
+    hv: &[HotVel],
+    o: &mut BlockOut<'_>,
+    dt: f64,
+) {
+    let lane = |l: usize| if l < g.n { l } else { 0 };
+    let q: [usize; 4] = std::array::from_fn(|l| g.q[lane(l)] as usize);
+    let i: [usize; 4] = std::array::from_fn(|l| o.pik[q[l]] as usize);
+    let j: [usize; 4] = std::array::from_fn(|l| o.pjk[q[l]] as usize);
+    let del = V3::<S>::from4(std::array::from_fn(|l| g.del[lane(l)]));
+    // SAFETY: `HotPos` is `repr(C, align(32))` of four f64 (x, y, z, r), `HotVel`
+    // `repr(C, align(64))` of eight (v, 1/m, ω r, pad); `i` and `j` index `hx` and `hv`
+    // (checked here).
+    assert!(i.iter().chain(&j).all(|&b| b < hx.len() && b < hv.len()));
+    let rows = |b: [usize; 4], k: usize| -> [*const f64; 4] {
+        b.map(|b| (&hv[b] as *const HotVel).cast::<f64>().wrapping_add(k))
+    };
+    let [_, _, _, ri] = unsafe { S::transpose(i.map(|b| (&hx[b] as *const HotPos).cast())) };
+    let [_, _, _, rj] = unsafe { S::transpose(j.map(|b| (&hx[b] as *const HotPos).cast())) };
+    let [vix, viy, viz, imi] = unsafe { S::transpose(rows(i, 0)) };
+    let [vjx, vjy, vjz, imj] = unsafe { S::transpose(rows(j, 0)) };
+    let [wix, wiy, wiz, _] = unsafe { S::transpose(rows(i, 4)) };
+    let [wjx, wjy, wjz, _] = unsafe { S::transpose(rows(j, 4)) };
+    let vr = V3 {
+        x: vix,
+        y: viy,
+        z: viz,
+    } - V3 {
+        x: vjx,
+        y: vjy,
+        z: vjz,
+    };
+    let wsum = V3 {
+        x: wix,
+        y: wiy,
+        z: wiz,
+    } + V3 {
+        x: wjx,
+        y: wjy,
+        z: wjz,
+    };
+    let mut shear = V3::<S>::from4(q.map(|q| o.st[q].shear));
+    let out = law.pairs_within_reach(del, ri, rj, vr, wsum, imi, imj, &mut shear, dt);
+    let (shear, fn_net, kind) = (shear.to4(), out.fn_net.to4(), out.kinds4());
+    let zero = S::splat(0.0);
+    // `tor · r_i`, `tor · r_j` per lane: the scalar pass's `out.tor * ri` component by component.
+    let ti = out.tor.scale(ri);
+    let tj = out.tor.scale(rj);
+    let f_rows = S::transpose4([out.f.x, out.f.y, out.f.z, zero]);
+    let ti_rows = S::transpose4([ti.x, ti.y, ti.z, zero]);
+    let tj_rows = S::transpose4([tj.x, tj.y, tj.z, zero]);
+    for l in 0..g.n {
+        let q = q[l];
+        o.st[q].shear = shear[l];
+        o.fnv[q] = fn_net[l];
+        o.kd[q] = kind[l];
+        let li = i[l] - o.b0;
+        add_row(&mut o.acc_f.0[li], f_rows[l], false);
+        add_row(&mut o.acc_t.0[li], ti_rows[l], true);
+        let slot = g.slot[l];
+        if slot == NO_SLOT {
+            let lj = j[l] - o.b0;
+            add_row(&mut o.acc_f.0[lj], f_rows[l], true);
+            add_row(&mut o.acc_t.0[lj], tj_rows[l], true);
+        } else {
+            let (f, t) = (f_rows[l].to4(), tj_rows[l].to4());
+            o.cr[slot as usize] = (DVec3::new(f[0], f[1], f[2]), DVec3::new(t[0], t[1], t[2]));
         }
     }
 }
