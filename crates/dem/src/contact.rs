@@ -504,35 +504,9 @@ impl<T: TangentialModel, C: CohesionModel> ContactLaw<T, C> {
         }
     }
 
-    /// Body–body contact: like [`Self::evaluate`] but computes m_eff = 1/(1/m_i + 1/m_j) and the
-    /// Derjaguin radius only after the cheap distance rejection (most list pairs do not touch).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn evaluate_pair(
-        &self,
-        del: DVec3,
-        ri: f64,
-        rj: f64,
-        vr: DVec3,
-        wsum: DVec3,
-        inv_mi: f64,
-        inv_mj: f64,
-        state: &mut ContactState,
-        dt: f64,
-    ) -> ContactOut {
-        let radsum = ri + rj;
-        let reach = radsum + self.cohesion.range_m();
-        if del.length_squared() >= reach * reach {
-            state.shear = DVec3::ZERO;
-            return ContactOut::default();
-        }
-        let meff = 1.0 / (inv_mi + inv_mj);
-        let r_eff = if C::ACTIVE { ri * rj / radsum } else { 0.0 };
-        self.evaluate(del, radsum, vr, wsum, meff, r_eff, state, dt)
-    }
-
-    /// [`Self::evaluate_pair`] for pairs within reach, four at a time (or one): the pair pass's
-    /// kernel. Same operations per lane as the scalar call, so the same bits.
+    /// Body–body contacts already known to lie within reach, four at a time (or one): the pair
+    /// pass's kernel. Forms m_eff = 1/(1/m_i + 1/m_j) and the Derjaguin radius, then
+    /// [`Self::within_reach`]; the same operations per lane as for one contact, so the same bits.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn pairs_within_reach<S: Lanes>(

@@ -308,23 +308,6 @@ impl From<V3<f64>> for glam::DVec3 {
     }
 }
 
-impl V3<F4> {
-    /// Lanes from four vectors.
-    #[inline(always)]
-    pub fn gather(v: [glam::DVec3; 4]) -> Self {
-        V3 {
-            x: F4([v[0].x, v[1].x, v[2].x, v[3].x]),
-            y: F4([v[0].y, v[1].y, v[2].y, v[3].y]),
-            z: F4([v[0].z, v[1].z, v[2].z, v[3].z]),
-        }
-    }
-    /// Lane `l` as a vector.
-    #[inline(always)]
-    pub fn lane(&self, l: usize) -> glam::DVec3 {
-        glam::DVec3::new(self.x.0[l], self.y.0[l], self.z.0[l])
-    }
-}
-
 /// Four lanes that convert to and from plain arrays: what the pair pass's groups of four
 /// ([`crate::sim`]) are written over. [`F4`] everywhere, [`F4Avx`] in the AVX2 build.
 pub trait Quad: Lanes {
@@ -556,14 +539,14 @@ mod tests {
         assert_eq!(DVec3::from(va.cross(vb)), a.cross(b));
         assert_eq!(va.dot(vb).to_bits(), a.dot(b).to_bits());
         assert_eq!(va.length_squared().to_bits(), a.length_squared().to_bits());
-        let four = V3::gather([a, b, a * 3.0, b - a]);
-        let other = V3::gather([b, a, b, a]);
+        let four = V3::<F4>::from4([a, b, a * 3.0, b - a]);
+        let other = V3::<F4>::from4([b, a, b, a]);
         let c = four.cross(other);
         for (l, (x, y)) in [(a, b), (b, a), (a * 3.0, b), (b - a, a)]
             .into_iter()
             .enumerate()
         {
-            assert_eq!(c.lane(l), x.cross(y));
+            assert_eq!(c.to4()[l], x.cross(y));
             assert_eq!(four.dot(other).0[l].to_bits(), x.dot(y).to_bits());
         }
     }
