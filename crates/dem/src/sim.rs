@@ -14,6 +14,7 @@ use crate::error::{invalid, DemError, Result};
 use crate::gravity::GravityTerm;
 use crate::lanes::{Quad, F4, V3};
 use crate::neighbor::{separation, MinImage, NeighborList, PeriodicBox, BODY_BLOCK};
+use crate::pool::{on_threads, split_by_cost, Team};
 use crate::terms::{CentralHarmonic, ExternalLoad, LocalDamping, SpinUp, ViscousDamping};
 use crate::walls::Wall;
 use glam::DVec3;
@@ -355,6 +356,8 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
     ws.pair_fn.resize(np, 0.0);
     ws.pair_kind.resize(np, ContactKind::None);
     let nl = &mut ws.nlist;
+    // Each thread takes the blocks of its bodies (see `thread_blocks`), in block order.
+    let bounds = thread_blocks(nl, n);
     ws.cross_out
         .resize(nl.cross.len(), (DVec3::ZERO, DVec3::ZERO));
     let nw = world.walls.len();
@@ -417,29 +420,33 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
         dt,
     };
     let avx2 = ws.kernels.avx2();
-    tasks
-        .into_par_iter()
-        .for_each(|(k, fblk, tblk, st, fnv, kd, cr, wst, wk)| {
-            let t = BlockTask {
-                k,
-                fblk,
-                tblk,
-                st,
-                fnv,
-                kd,
-                cr,
-                wst,
-                wk,
-            };
+    let mut work: Vec<Vec<BlockTask>> = bounds.windows(2).map(|_| Vec::new()).collect();
+    for (k, fblk, tblk, st, fnv, kd, cr, wst, wk) in tasks {
+        let g = bounds.partition_point(|&b| b <= k) - 1;
+        work[g].push(BlockTask {
+            k,
+            fblk,
+            tblk,
+            st,
+            fnv,
+            kd,
+            cr,
+            wst,
+            wk,
+        });
+    }
+    on_threads(work, |blocks| {
+        for t in blocks {
             #[cfg(target_arch = "x86_64")]
             if avx2 {
                 // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
                 unsafe { block_task_avx2(&ctx, t) };
-                return;
+                continue;
             }
             let _ = avx2;
             block_task::<F4, T, C>(&ctx, t);
-        });
+        }
+    });
 }
 
 /// Which build of the per-body and per-pair kernels a simulation runs. The AVX2 build of a kernel
@@ -805,9 +812,49 @@ fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
     }
 }
 
-/// Bodies per parallel task of the per-body passes (coarse enough that fork-join overhead is
-/// small against the work; results do not depend on it).
-const BODY_CHUNK: usize = 1024;
+/// Per-body cost of a step's passes (drift, walls and body terms, kick) in units of one listed
+/// pair of the pair pass, for splitting the body blocks between threads (a rough figure from
+/// the profile of the bench's settled pile: it moves only the split, never a result).
+const BODY_COST_IN_PAIRS: u64 = 3;
+
+/// The body blocks pool thread t takes in every pass of a step: blocks `b[t]..b[t+1]`,
+/// contiguous runs of about equal cost (see [`on_threads`]). From the current neighbour list's
+/// block ranges; before the first build, by bodies alone.
+fn thread_blocks(nl: &NeighborList, n: usize) -> Vec<usize> {
+    let nblocks = n.div_ceil(BODY_BLOCK);
+    let bps = &nl.block_pair_start;
+    let costs: Vec<u64> = (0..nblocks)
+        .map(|k| {
+            let bodies = ((k + 1) * BODY_BLOCK).min(n) - k * BODY_BLOCK;
+            let pairs = if bps.len() == nblocks + 1 {
+                (bps[k + 1] - bps[k]) as u64
+            } else {
+                0
+            };
+            pairs + BODY_COST_IN_PAIRS * bodies as u64
+        })
+        .collect();
+    split_by_cost(&costs, rayon::current_num_threads())
+}
+
+/// [`thread_blocks`] as body ranges: thread t takes bodies `e[t]..e[t+1]`.
+fn thread_body_ends(nl: &NeighborList, n: usize) -> Vec<usize> {
+    thread_blocks(nl, n)
+        .into_iter()
+        .map(|k| (k * BODY_BLOCK).min(n))
+        .collect()
+}
+
+/// `s` cut at `ends` (`0 = e[0] ≤ … ≤ e[last] = s.len()`) into `ends.len() − 1` pieces.
+fn pieces<'a, T>(mut s: &'a mut [T], ends: &[usize]) -> Vec<&'a mut [T]> {
+    ends.windows(2)
+        .map(|e| {
+            let (a, b) = std::mem::take(&mut s).split_at_mut(e[1] - e[0]);
+            s = b;
+            a
+        })
+        .collect()
+}
 
 /// Velocity-Verlet half kick + drift (LAMMPS `fix nve/sphere` initial_integrate), honouring
 /// constraints: an axis-constrained body only sees the axial force component. Also refreshes the
@@ -830,50 +877,47 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
         &bodies.constraint[..n],
         &bodies.radius[..n],
     );
-    let moved = bodies
-        .pos
-        .par_chunks_mut(BODY_CHUNK)
-        .zip(bodies.vel.par_chunks_mut(BODY_CHUNK))
-        .zip(bodies.omega.par_chunks_mut(BODY_CHUNK))
-        .zip(ws.hot_x.par_chunks_mut(BODY_CHUNK))
-        .zip(ws.hot_v.par_chunks_mut(BODY_CHUNK))
-        .enumerate()
-        .map(|(k, ((((x, v), w), hx), hv))| {
-            let b0 = k * BODY_CHUNK;
-            let m = x.len();
-            let (v, w, hx, hv) = (&mut v[..m], &mut w[..m], &mut hx[..m], &mut hv[..m]);
-            let r = b0..b0 + m;
-            let (force, torque, im, ii, cons, rad) = (
-                &force[r.clone()],
-                &torque[r.clone()],
-                &im[r.clone()],
-                &ii[r.clone()],
-                &cons[r.clone()],
-                &rad[r.clone()],
-            );
-            let refp: &[DVec3] = if have_ref { &ref_pos[r] } else { &[] };
-            let c = DriftChunk {
+    let ends = thread_body_ends(&ws.nlist, n);
+    let refs: Vec<&[DVec3]> = if have_ref {
+        ends.windows(2).map(|e| &ref_pos[e[0]..e[1]]).collect()
+    } else {
+        vec![&[]; ends.len() - 1]
+    };
+    let work: Vec<DriftChunk> = pieces(&mut bodies.pos, &ends)
+        .into_iter()
+        .zip(pieces(&mut bodies.vel, &ends))
+        .zip(pieces(&mut bodies.omega, &ends))
+        .zip(pieces(&mut ws.hot_x, &ends))
+        .zip(pieces(&mut ws.hot_v, &ends))
+        .zip(ends.windows(2).zip(refs))
+        .map(|(((((x, v), w), hx), hv), (e, refp))| {
+            let r = e[0]..e[1];
+            DriftChunk {
                 x,
                 v,
                 w,
                 hx,
                 hv,
-                force,
-                torque,
-                im,
-                ii,
-                cons,
-                rad,
+                force: &force[r.clone()],
+                torque: &torque[r.clone()],
+                im: &im[r.clone()],
+                ii: &ii[r.clone()],
+                cons: &cons[r.clone()],
+                rad: &rad[r],
                 refp,
-            };
-            #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
-                return unsafe { drift_chunk_avx2(c, dt, dtf, lim) };
             }
-            drift_chunk(c, dt, dtf, lim)
         })
-        .reduce(|| false, |a, b| a || b);
+        .collect();
+    let moved = on_threads(work, |c| {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
+            return unsafe { drift_chunk_avx2(c, dt, dtf, lim) };
+        }
+        drift_chunk(c, dt, dtf, lim)
+    })
+    .into_iter()
+    .any(|m| m);
     !have_ref || moved
 }
 
@@ -895,42 +939,42 @@ fn final_integrate(
     );
     let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
     let avx2 = ws.kernels.avx2();
-    bodies
-        .vel
-        .par_chunks_mut(BODY_CHUNK)
-        .zip(bodies.omega.par_chunks_mut(BODY_CHUNK))
-        .zip(bodies.force.par_chunks_mut(BODY_CHUNK))
-        .zip(bodies.torque.par_chunks_mut(BODY_CHUNK))
-        .enumerate()
-        .map(|(k, (((v, w), force), torque))| {
-            let b0 = k * BODY_CHUNK;
-            let m = v.len();
-            let (w, force, torque) = (&mut w[..m], &mut force[..m], &mut torque[..m]);
-            let r = b0..b0 + m;
-            let (im, ii, cons, pos) = (&im[r.clone()], &ii[r.clone()], &cons[r.clone()], &pos[r]);
-            let c = KickChunk {
-                b0,
+    let ends = thread_body_ends(&ws.nlist, n);
+    let work: Vec<KickChunk> = pieces(&mut bodies.vel, &ends)
+        .into_iter()
+        .zip(pieces(&mut bodies.omega, &ends))
+        .zip(pieces(&mut bodies.force, &ends))
+        .zip(pieces(&mut bodies.torque, &ends))
+        .zip(ends.windows(2))
+        .map(|((((v, w), force), torque), e)| {
+            let r = e[0]..e[1];
+            KickChunk {
+                b0: e[0],
                 v,
                 w,
                 force,
                 torque,
-                im,
-                ii,
-                cons,
-                pos,
+                im: &im[r.clone()],
+                ii: &ii[r.clone()],
+                cons: &cons[r.clone()],
+                pos: &pos[r],
                 cross_out,
                 cross_start,
                 cross,
                 local,
-            };
-            #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
-                return unsafe { kick_chunk_avx2(c, dtf) };
             }
-            kick_chunk(c, dtf)
         })
-        .reduce(|| true, |a, b| a && b)
+        .collect();
+    on_threads(work, |c| {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
+            return unsafe { kick_chunk_avx2(c, dtf) };
+        }
+        kick_chunk(c, dtf)
+    })
+    .into_iter()
+    .all(|ok| ok)
 }
 
 /// One chunk of the drift pass (see [`initial_integrate`]).
@@ -1306,6 +1350,29 @@ pub struct Simulation<T: TangentialModel, C: CohesionModel> {
     pub steps: u64,
     /// Scratch.
     pub ws: Workspace,
+    /// The threads that take the steps' passes while [`Simulation::run`] runs (made on first
+    /// use, when the rayon pool has more than one thread and the terms no self-gravity; see
+    /// `pool::Team`).
+    team: TeamSlot,
+}
+
+/// A simulation's [`Team`]; a clone starts without one (a team serves one simulation).
+#[derive(Default)]
+struct TeamSlot(Option<Team>);
+
+impl Clone for TeamSlot {
+    fn clone(&self) -> Self {
+        TeamSlot(None)
+    }
+}
+
+impl std::fmt::Debug for TeamSlot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(t) => write!(f, "Team({} threads)", t.size()),
+            None => write!(f, "no team"),
+        }
+    }
 }
 
 impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
@@ -1417,6 +1484,7 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
             time_s: 0.0,
             steps: 0,
             ws: Workspace::default(),
+            team: TeamSlot::default(),
         };
         let world = World {
             law: &s.law,
@@ -1522,6 +1590,26 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) -> Result<()> {
+        // A step whose gravity refresh is itself rayon-parallel keeps rayon's fork-join: the
+        // team's spinning worker would compete with the rayon worker for the second core (the
+        // small bridge scene, direct gravity every 10 steps: slower with a team than without).
+        let threads = rayon::current_num_threads();
+        if threads > 1 && self.bodies.len() >= 2 * BODY_BLOCK && self.terms.gravity.is_none() {
+            if self.team.0.as_ref().map(Team::size) != Some(threads) {
+                self.team.0 = Some(Team::new(threads));
+            }
+        } else {
+            self.team.0 = None;
+        }
+        let team = self.team.0.take();
+        let _guard = team.as_ref().map(Team::enter);
+        let r = self.run_steps(n);
+        drop(_guard);
+        self.team.0 = team;
+        r
+    }
+
+    fn run_steps(&mut self, n: u64) -> Result<()> {
         for _ in 0..n {
             let world = World {
                 law: &self.law,
@@ -1630,6 +1718,27 @@ mod tests {
             .collect();
         assert_eq!(r[0], r[1]);
         assert_eq!(r[0], r[2]);
+    }
+
+    /// The bitwise test above compares the team's passes with one thread's only if a team ran:
+    /// `Simulation::run` makes one of the pool's size for a system of two blocks or more (1728
+    /// bodies: seven), and none on one thread.
+    #[test]
+    fn run_uses_a_team_of_the_pool_size() {
+        let team_after_run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut sim = jostling_sim(0.02);
+                    sim.run(2).unwrap();
+                    sim.team.0.as_ref().map(Team::size)
+                })
+        };
+        assert_eq!(team_after_run(1), None);
+        assert_eq!(team_after_run(2), Some(2));
+        assert_eq!(team_after_run(3), Some(3));
     }
 
     /// The AVX2 build of the kernels and the portable build give the same bits. Each simulation
