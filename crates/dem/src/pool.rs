@@ -75,7 +75,7 @@ thread_local! {
 }
 
 impl Team {
-    /// How long an idle worker spins and yields before it parks (it then polls every 100 µs).
+    /// How long an idle worker spins and yields before it parks (until the next job or drop).
     pub(crate) const PARK_AFTER: std::time::Duration = std::time::Duration::from_millis(20);
 
     /// A team of `size` threads: the caller plus `size − 1` workers.
@@ -211,7 +211,9 @@ fn worker(sh: &Shared, t: usize) {
             } else if idle.elapsed() < Team::PARK_AFTER {
                 std::thread::yield_now();
             } else {
-                std::thread::park_timeout(std::time::Duration::from_micros(100));
+                // `Team::run` unparks every worker after bumping the generation, and an unpark
+                // that comes first makes this return at once: no wake-up is lost.
+                std::thread::park();
             }
         }
         let job = *sh.job.lock().expect("unpoisoned");
