@@ -127,7 +127,11 @@ impl Team {
         let out: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
         let job = |t: usize| {
             if t < n {
-                let w = slots[t].lock().expect("unpoisoned").take().expect("one take per item");
+                let w = slots[t]
+                    .lock()
+                    .expect("unpoisoned")
+                    .take()
+                    .expect("one take per item");
                 *out[t].lock().expect("unpoisoned") = Some(f(w));
             }
         };
@@ -171,7 +175,9 @@ impl Team {
 
 impl Drop for Team {
     fn drop(&mut self) {
-        self.shared.stop.store(true, std::sync::atomic::Ordering::Release);
+        self.shared
+            .stop
+            .store(true, std::sync::atomic::Ordering::Release);
         for w in self.workers.drain(..) {
             w.thread().unpark();
             let _ = w.join();
@@ -238,7 +244,7 @@ pub(crate) fn split_by_cost(costs: &[u64], parts: usize) -> Vec<usize> {
     for (k, &c) in costs.iter().enumerate() {
         acc += c;
         let t = bounds.len() as u64; // the run being filled, 1-based
-        // Close run t once it holds its share (t / parts of the total), leaving items for the rest.
+                                     // Close run t once it holds its share (t / parts of the total), leaving items for the rest.
         let left = costs.len() - (k + 1);
         if (t as usize) < parts && acc * parts as u64 >= t * total && left >= parts - t as usize {
             bounds.push(k + 1);
@@ -299,7 +305,10 @@ mod tests {
 
     #[test]
     fn on_threads_keeps_item_order() {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let r = pool.install(|| on_threads(vec![1, 2], |x| x * 10));
         assert_eq!(r, vec![10, 20]);
         assert_eq!(on_threads(vec![3], |x| x + 1), vec![4]);

@@ -400,7 +400,17 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
         fn_rest = r2;
         kind_rest = r3;
         cross_rest = r4;
-        tasks.push((k, f, t, st, fnv, kd, cr, wst, wk));
+        tasks.push(BlockTask {
+            k,
+            fblk: f,
+            tblk: t,
+            st,
+            fnv,
+            kd,
+            cr,
+            wst,
+            wk,
+        });
     }
     let ctx = BlockCtx {
         law,
@@ -421,19 +431,9 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
     };
     let avx2 = ws.kernels.avx2();
     let mut work: Vec<Vec<BlockTask>> = bounds.windows(2).map(|_| Vec::new()).collect();
-    for (k, fblk, tblk, st, fnv, kd, cr, wst, wk) in tasks {
-        let g = bounds.partition_point(|&b| b <= k) - 1;
-        work[g].push(BlockTask {
-            k,
-            fblk,
-            tblk,
-            st,
-            fnv,
-            kd,
-            cr,
-            wst,
-            wk,
-        });
+    for t in tasks {
+        let g = bounds.partition_point(|&b| b <= t.k) - 1;
+        work[g].push(t);
     }
     on_threads(work, |blocks| {
         for t in blocks {
