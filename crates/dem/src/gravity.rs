@@ -8,7 +8,7 @@ use crate::bodies::Bodies;
 use crate::error::{invalid, Result};
 use glam::DVec3;
 pub use rubble_gravity::GravityMode;
-use rubble_gravity::{compute_accelerations, Sources, Targets};
+use rubble_gravity::{compute_accelerations_on, Sources, Targets};
 
 /// Self-gravity configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,9 +129,9 @@ impl GravityTerm {
                 let smass: Vec<f64> = sidx.iter().map(|&i| bodies.mass[i]).collect();
                 // Non-finite positions are reported by the engine's own check; skip here.
                 if let (Ok(t), Ok(s)) = (Targets::new(&tpos), Sources::new(&spos, &smass)) {
-                    if compute_accelerations(self.mode, t, s, self.g, self.softening_m, &mut tmp)
-                        .is_ok()
-                    {
+                    let runner = &crate::pool::StepThreads;
+                    let (g, eps) = (self.g, self.softening_m);
+                    if compute_accelerations_on(runner, self.mode, t, s, g, eps, &mut tmp).is_ok() {
                         for (a, d) in acc.iter_mut().zip(&tmp) {
                             *a += *d;
                         }

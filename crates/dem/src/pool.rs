@@ -40,6 +40,25 @@ pub(crate) fn on_threads<W: Send, R: Send>(work: Vec<W>, f: impl Fn(W) -> R + Sy
     go(work, &f)
 }
 
+/// Where the gravity kernels put their pieces during a step: on the running simulation's
+/// [`Team`] where one is active on this thread (thread t takes the t-th contiguous run of
+/// pieces), else on the current rayon pool. With a team, a refresh does not wake rayon's
+/// workers to compete with the team's spinning ones for the cores. The kernels fix every sum's
+/// order themselves, so the placement changes no bit.
+pub(crate) struct StepThreads;
+
+impl rubble_gravity::Runner for StepThreads {
+    fn for_each(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
+        match Team::current() {
+            Some(team) if n > 1 => {
+                let s = team.size();
+                team.run(&|t| (t * n / s..(t + 1) * n / s).for_each(f));
+            }
+            _ => rubble_gravity::Rayon.for_each(n, f),
+        }
+    }
+}
+
 /// A fixed set of threads that take a step's passes, each its own share, and between passes
 /// wait by spinning (then yielding), never by sleeping, for as long as a run lasts.
 ///

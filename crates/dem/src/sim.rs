@@ -1351,8 +1351,8 @@ pub struct Simulation<T: TangentialModel, C: CohesionModel> {
     /// Scratch.
     pub ws: Workspace,
     /// The threads that take the steps' passes while [`Simulation::run`] runs (made on first
-    /// use, when the rayon pool has more than one thread and the terms no self-gravity; see
-    /// `pool::Team`).
+    /// use, when the rayon pool has more than one thread; a gravity refresh runs on it too, see
+    /// `pool::Team` and `pool::StepThreads`).
     team: TeamSlot,
 }
 
@@ -1590,11 +1590,9 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) -> Result<()> {
-        // A step whose gravity refresh is itself rayon-parallel keeps rayon's fork-join: the
-        // team's spinning worker would compete with the rayon worker for the second core (the
-        // small bridge scene, direct gravity every 10 steps: slower with a team than without).
+        // A gravity refresh runs on the team too (`pool::StepThreads`).
         let threads = rayon::current_num_threads();
-        if threads > 1 && self.bodies.len() >= 2 * BODY_BLOCK && self.terms.gravity.is_none() {
+        if threads > 1 && self.bodies.len() >= 2 * BODY_BLOCK {
             if self.team.0.as_ref().map(Team::size) != Some(threads) {
                 self.team.0 = Some(Team::new(threads));
             }
@@ -1701,6 +1699,7 @@ impl<T: TangentialModel, C: CohesionModel> Simulation<T, C> {
 mod tests {
     use super::*;
     use crate::contact::{LinearHistory, NormalSpringDashpot};
+    use crate::GravityMode;
 
     /// 1728 jostling spheres (several `BODY_BLOCK`s, so cross-block pairs exist): positions after
     /// 300 steps must have identical bits for 1, 2 and 3 threads.
@@ -1718,6 +1717,53 @@ mod tests {
             .collect();
         assert_eq!(r[0], r[1]);
         assert_eq!(r[0], r[2]);
+    }
+
+    /// The jostling lattice in two interleaved groups under self-gravity in `mode` (refreshed
+    /// every 7 steps), 60 steps: with direct gravity the group pairs run the symmetric self
+    /// kernel and the cross kernel, with a tree the Barnes–Hut walk; on two or more threads each
+    /// refresh runs on the simulation's team (`pool::StepThreads`). Positions, spins and
+    /// velocities, and the team's size.
+    fn jostling_gravity(mode: GravityMode, threads: usize) -> (Vec<u64>, Option<usize>) {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = jostling_sim(0.02);
+                for (i, g) in sim.bodies.group.iter_mut().enumerate() {
+                    *g = (i % 2) as u32;
+                }
+                // G large enough that the field moves the grains' bits within 60 steps.
+                let mut term = GravityTerm::all_pairs(&sim.bodies, 1e-4, mode);
+                term.refresh_every = 7;
+                sim.terms.gravity = Some(term);
+                sim.refresh();
+                sim.run(60).unwrap();
+                (bits(&sim), sim.team.0.as_ref().map(Team::size))
+            })
+    }
+
+    #[test]
+    fn gravity_refreshes_on_the_team_are_thread_count_independent() {
+        let tree = GravityMode::Tree {
+            theta: 0.5,
+            leaf_size: 8,
+        };
+        for mode in [GravityMode::Direct, tree] {
+            let (one, none) = jostling_gravity(mode, 1);
+            assert_eq!(none, None);
+            for t in [2, 3] {
+                let (many, team) = jostling_gravity(mode, t);
+                assert_eq!(team, Some(t), "{mode:?}: a team must take the refreshes");
+                assert!(one == many, "{mode:?}: {t} threads changed bits");
+            }
+        }
+        // The field acts: without it the bits differ.
+        let mut sim = jostling_sim(0.02);
+        sim.refresh();
+        sim.run(60).unwrap();
+        assert_ne!(bits(&sim), jostling_gravity(GravityMode::Direct, 1).0);
     }
 
     /// The bitwise test above compares the team's passes with one thread's only if a team ran:

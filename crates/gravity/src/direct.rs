@@ -7,6 +7,7 @@
 //! is written as explicit `mul_add`, and `1/sqrt` is computed by integer bit manipulation plus
 //! Newton steps (no hardware approximation instructions), so every path produces the same bits.
 
+use crate::runner::{self, Rayon, Runner};
 use crate::{check_g_softening, check_out, GravityError, Sources, Targets};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -266,15 +267,30 @@ pub fn direct_accelerations_using(
     softening_m: f64,
     out: &mut [DVec3],
 ) -> Result<(), GravityError> {
+    direct_accelerations_on(&Rayon, path, targets, sources, g, softening_m, out)
+}
+
+/// [`direct_accelerations_using`] with its pieces (32 targets each) on `runner`.
+pub(crate) fn direct_accelerations_on(
+    runner: &dyn Runner,
+    path: KernelPath,
+    targets: Targets,
+    sources: Sources,
+    g: f64,
+    softening_m: f64,
+    out: &mut [DVec3],
+) -> Result<(), GravityError> {
     check_g_softening(g, softening_m)?;
     check_out(out.len(), targets.len())?;
     let f = batch_fn(path)?;
     let soa = Soa::from_sources(&sources);
     let s = soa.slices();
     let eps2 = softening_m * softening_m;
-    out.par_chunks_mut(TARGET_CHUNK)
-        .zip(targets.pos().par_chunks(TARGET_CHUNK))
-        .for_each(|(o, t)| f(t, s, eps2, g, o));
+    let t = targets.pos();
+    runner::chunks_mut(runner, out, TARGET_CHUNK, |k, o| {
+        let a = k * TARGET_CHUNK;
+        f(&t[a..a + o.len()], s, eps2, g, o)
+    });
     Ok(())
 }
 
@@ -500,6 +516,19 @@ pub fn direct_self_accelerations_using(
     softening_m: f64,
     out: &mut [DVec3],
 ) -> Result<(), GravityError> {
+    direct_self_accelerations_on(&Rayon, path, sources, g, softening_m, out)
+}
+
+/// [`direct_self_accelerations_using`] with its pieces (the diagonal blocks, then each round's
+/// tiles) on `runner`.
+pub(crate) fn direct_self_accelerations_on(
+    runner: &dyn Runner,
+    path: KernelPath,
+    sources: Sources,
+    g: f64,
+    softening_m: f64,
+    out: &mut [DVec3],
+) -> Result<(), GravityError> {
     use std::sync::Mutex;
     check_g_softening(g, softening_m)?;
     check_out(out.len(), sources.len())?;
@@ -530,12 +559,13 @@ pub fn direct_self_accelerations_using(
             })
         })
         .collect();
-    (0..nb).into_par_iter().for_each(|b| {
+    runner.for_each(nb, &|b| {
         let (sl, real) = block(b);
         diag(sl, real, eps2, &mut accs[b].lock().unwrap());
     });
     for round in round_robin(nb) {
-        round.par_iter().for_each(|&(bi, bj)| {
+        runner.for_each(round.len(), &|k| {
+            let (bi, bj) = round[k];
             let (si, ni) = block(bi);
             let (sj, _) = block(bj);
             // Tiles of one round touch disjoint blocks: these locks never contend.

@@ -35,6 +35,7 @@
 
 mod direct;
 mod error;
+mod runner;
 mod solver;
 mod tree;
 
@@ -43,7 +44,10 @@ pub use direct::{
     direct_self_accelerations_using, kernel_name, KernelPath,
 };
 pub use error::GravityError;
-pub use solver::{compute_accelerations, GravityConfig, GravityMode, GravitySolver};
+pub use runner::{Rayon, Runner};
+pub use solver::{
+    compute_accelerations, compute_accelerations_on, GravityConfig, GravityMode, GravitySolver,
+};
 pub use tree::BarnesHut;
 
 use glam::DVec3;

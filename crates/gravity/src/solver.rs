@@ -1,8 +1,8 @@
 //! Mode selection and refresh-interval reuse of gravity accelerations.
 
+use crate::direct::{direct_accelerations_on, direct_self_accelerations_on};
 use crate::{
-    check_g_softening, direct_accelerations, direct_self_accelerations, BarnesHut, GravityError,
-    Sources, Targets,
+    check_g_softening, BarnesHut, GravityError, KernelPath, Rayon, Runner, Sources, Targets,
 };
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -87,14 +87,29 @@ pub fn compute_accelerations(
     softening_m: f64,
     out: &mut [DVec3],
 ) -> Result<(), GravityError> {
+    compute_accelerations_on(&Rayon, mode, targets, sources, g, softening_m, out)
+}
+
+/// [`compute_accelerations`] with the kernel's pieces on `runner` (same bits on every runner).
+pub fn compute_accelerations_on(
+    runner: &dyn Runner,
+    mode: GravityMode,
+    targets: Targets,
+    sources: Sources,
+    g: f64,
+    softening_m: f64,
+    out: &mut [DVec3],
+) -> Result<(), GravityError> {
+    let auto = KernelPath::Auto;
     match mode {
         GravityMode::Direct if targets.pos() == sources.pos() => {
-            direct_self_accelerations(sources, g, softening_m, out)
+            direct_self_accelerations_on(runner, auto, sources, g, softening_m, out)
         }
-        GravityMode::Direct => direct_accelerations(targets, sources, g, softening_m, out),
-        GravityMode::Tree { theta, leaf_size } => {
-            BarnesHut::build(sources, leaf_size)?.accelerations(targets, theta, g, softening_m, out)
+        GravityMode::Direct => {
+            direct_accelerations_on(runner, auto, targets, sources, g, softening_m, out)
         }
+        GravityMode::Tree { theta, leaf_size } => BarnesHut::build(sources, leaf_size)?
+            .accelerations_on(runner, auto, targets, theta, g, softening_m, out),
     }
 }
 

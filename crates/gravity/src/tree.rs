@@ -8,9 +8,9 @@
 //! centre of mass; leaves that are not accepted are summed exactly with the direct kernel.
 
 use crate::direct::{batch_fn, reduce, rsqrt, sum_one_target, KernelPath, Soa, LANES};
+use crate::runner::{self, Rayon, Runner};
 use crate::{check_g_softening, check_out, GravityError, Sources, Targets};
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// Depth at which subdivision stops whatever the occupancy (guards coincident points).
 const MAX_DEPTH: u32 = 40;
@@ -229,6 +229,22 @@ impl BarnesHut {
         softening_m: f64,
         out: &mut [DVec3],
     ) -> Result<(), GravityError> {
+        self.accelerations_on(&Rayon, path, targets, theta, g, softening_m, out)
+    }
+
+    /// [`BarnesHut::accelerations_using`] with its pieces (one group of targets each) on
+    /// `runner`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn accelerations_on(
+        &self,
+        runner: &dyn Runner,
+        path: KernelPath,
+        targets: Targets,
+        theta: f64,
+        g: f64,
+        softening_m: f64,
+        out: &mut [DVec3],
+    ) -> Result<(), GravityError> {
         check_g_softening(g, softening_m)?;
         check_out(out.len(), targets.len())?;
         if !(theta.is_finite() && theta > 0.0 && theta <= 1.5) {
@@ -251,15 +267,21 @@ impl BarnesHut {
         let pos = targets.pos();
         let order = morton_order(pos);
         let groups: Vec<&[u32]> = order.chunks(GROUP_SIZE).collect();
-        let results: Vec<Vec<DVec3>> = groups
-            .par_iter()
-            .map_init(Scratch::default, |scr, idx| {
-                let pts: Vec<DVec3> = idx.iter().map(|&i| pos[i as usize]).collect();
-                let mut o = vec![DVec3::ZERO; pts.len()];
-                walk(self, &pts, inv_theta, eps2, g, &mut o, scr);
-                o
-            })
-            .collect();
+        // Scratch buffers are reused between groups; which group gets which changes no value.
+        let scratch = std::sync::Mutex::new(Vec::<Scratch>::new());
+        let results: Vec<Vec<DVec3>> = runner::map(runner, groups.len(), |k| {
+            let idx = groups[k];
+            let mut scr = scratch
+                .lock()
+                .expect("unpoisoned")
+                .pop()
+                .unwrap_or_default();
+            let pts: Vec<DVec3> = idx.iter().map(|&i| pos[i as usize]).collect();
+            let mut o = vec![DVec3::ZERO; pts.len()];
+            walk(self, &pts, inv_theta, eps2, g, &mut o, &mut scr);
+            scratch.lock().expect("unpoisoned").push(scr);
+            o
+        });
         for (idx, r) in groups.iter().zip(results) {
             for (&i, a) in idx.iter().zip(r) {
                 out[i as usize] = a;
