@@ -816,14 +816,17 @@ pub fn run_bench(
                     format!("gravity alone, {}, run {k} of {reps}", who(t)),
                     &mut done,
                 );
+                // On the threads a running simulation's refresh takes (its team).
                 let secs = pool(t)?.install(|| {
-                    let mut acc = vec![DVec3::ZERO; n];
-                    g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
-                    let t0 = Instant::now();
-                    for _ in 0..opts.gravity_steps {
-                        g.accelerations(&bodies, &mut acc);
-                    }
-                    t0.elapsed().as_secs_f64()
+                    rubble_dem::with_step_team(|| {
+                        let mut acc = vec![DVec3::ZERO; n];
+                        g.accelerations(&bodies, &mut acc); // warm-up (allocations, page faults)
+                        let t0 = Instant::now();
+                        for _ in 0..opts.gravity_steps {
+                            g.accelerations(&bodies, &mut acc);
+                        }
+                        t0.elapsed().as_secs_f64()
+                    })
                 });
                 rates.push(pairs(n) * opts.gravity_steps as f64 / secs);
                 if peer.is_some() {

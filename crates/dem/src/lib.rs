@@ -33,7 +33,7 @@ pub use contact::{
 pub use error::{DemError, Result};
 pub use gravity::{GravityMode, GravityTerm};
 pub use neighbor::{NeighborList, PeriodicBox};
-pub use pool::on_pool_worker;
+pub use pool::{on_pool_worker, with_step_team};
 pub use sim::{
     spin_kick, step, time_step_info, time_step_info_with_walls, BodyTerms, ContactCounts, Kernels,
     OverlapPolicy, SimState, Simulation, TimeStepInfo, Workspace, World,

@@ -40,6 +40,17 @@ pub(crate) fn on_threads<W: Send, R: Send>(work: Vec<W>, f: impl Fn(W) -> R + Sy
     go(work, &f)
 }
 
+/// Run `f` with a [`Team`] of the current rayon pool's size active on this thread (none on one
+/// thread), as [`crate::Simulation::run`] has one: a gravity sum called in `f`
+/// ([`crate::GravityTerm::accelerations`]) then runs on the team's threads, as it does in a
+/// running simulation. For benchmarks of the kernels alone.
+pub fn with_step_team<R>(f: impl FnOnce() -> R) -> R {
+    let threads = rayon::current_num_threads();
+    let team = (threads > 1).then(|| Team::new(threads));
+    let _guard = team.as_ref().map(Team::enter);
+    f()
+}
+
 /// Where the gravity kernels put their pieces during a step: on the running simulation's
 /// [`Team`] where one is active on this thread (thread t takes the t-th contiguous run of
 /// pieces), else on the current rayon pool. With a team, a refresh does not wake rayon's
