@@ -9,6 +9,7 @@
 //!   from the list is independent of the thread count.
 
 use crate::contact::ContactState;
+use crate::pool::par_map;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -247,7 +248,16 @@ impl NeighborList {
             ((c[0].wrapping_mul(HASH_X) ^ c[1].wrapping_mul(HASH_Y) ^ c[2].wrapping_mul(HASH_Z))
                 & mask) as usize
         };
-        let cells: Vec<[i64; 3]> = pos.par_iter().map(|&x| cell_of(x)).collect();
+        // Items of a build's parallel parts (bodies, pairs) per piece of `par_map`.
+        const PIECE: usize = 1024;
+        let cells: Vec<[i64; 3]> = par_map(n.div_ceil(PIECE), |k| {
+            let end = ((k + 1) * PIECE).min(n);
+            pos[k * PIECE..end]
+                .iter()
+                .map(|&x| cell_of(x))
+                .collect::<Vec<_>>()
+        })
+        .concat();
         // Counting sort of grid bodies into buckets.
         let mut bstart = vec![0u32; table + 1];
         for i in 0..n {
@@ -283,105 +293,104 @@ impl NeighborList {
         let mi = MinImage::new(pbc);
         let pairs: Vec<(u32, u32)> = if fast {
             const ROWS: usize = 256;
-            let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(ROWS))
-                .into_par_iter()
-                .map(|k| {
-                    let mut out: Vec<(u32, u32)> = Vec::with_capacity(ROWS * 8);
-                    for i in k * ROWS..((k + 1) * ROWS).min(n) {
-                        let c = cells[i];
-                        let mut cc = [[0i64; 3]; 3];
-                        let mut hk = [[0i64; 3]; 3];
-                        let mul = [HASH_X, HASH_Y, HASH_Z];
-                        for ax in 0..3 {
-                            for (d, dc) in (-1i64..=1).enumerate() {
-                                cc[ax][d] = wrap(c[ax] + dc, ax);
-                                hk[ax][d] = cc[ax][d].wrapping_mul(mul[ax]);
-                            }
+            let parts: Vec<Vec<(u32, u32)>> = par_map(n.div_ceil(ROWS), |k| {
+                let mut out: Vec<(u32, u32)> = Vec::with_capacity(ROWS * 8);
+                for i in k * ROWS..((k + 1) * ROWS).min(n) {
+                    let c = cells[i];
+                    let mut cc = [[0i64; 3]; 3];
+                    let mut hk = [[0i64; 3]; 3];
+                    let mul = [HASH_X, HASH_Y, HASH_Z];
+                    for ax in 0..3 {
+                        for (d, dc) in (-1i64..=1).enumerate() {
+                            cc[ax][d] = wrap(c[ax] + dc, ax);
+                            hk[ax][d] = cc[ax][d].wrapping_mul(mul[ax]);
                         }
-                        let start = out.len();
-                        let (xi, ri, fi) = (pos[i], radius[i], fixed[i]);
-                        for a in 0..3 {
-                            for b in 0..3 {
-                                for d in 0..3 {
-                                    let h = ((hk[0][a] ^ hk[1][b] ^ hk[2][d]) & mask) as usize;
-                                    let want = [cc[0][a], cc[1][b], cc[2][d]];
-                                    for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
-                                        let j = j as usize;
-                                        if j <= i || cells[j] != want || (fi && fixed[j]) {
-                                            continue;
-                                        }
-                                        let rc = ri + radius[j] + cut_extra;
-                                        if mi.sep(xi, pos[j]).length_squared() < rc * rc {
-                                            out.push((i as u32, j as u32));
-                                        }
+                    }
+                    let start = out.len();
+                    let (xi, ri, fi) = (pos[i], radius[i], fixed[i]);
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            for d in 0..3 {
+                                let h = ((hk[0][a] ^ hk[1][b] ^ hk[2][d]) & mask) as usize;
+                                let want = [cc[0][a], cc[1][b], cc[2][d]];
+                                for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
+                                    let j = j as usize;
+                                    if j <= i || cells[j] != want || (fi && fixed[j]) {
+                                        continue;
+                                    }
+                                    let rc = ri + radius[j] + cut_extra;
+                                    if mi.sep(xi, pos[j]).length_squared() < rc * rc {
+                                        out.push((i as u32, j as u32));
                                     }
                                 }
                             }
                         }
-                        out[start..].sort_unstable();
                     }
-                    out
-                })
-                .collect();
+                    out[start..].sort_unstable();
+                }
+                out
+            });
             let mut pairs = Vec::with_capacity(parts.iter().map(|p| p.len()).sum());
             for p in &parts {
                 pairs.extend_from_slice(p);
             }
             pairs
         } else {
-            let rows: Vec<Vec<u32>> = (0..n)
-                .into_par_iter()
-                .with_min_len(256)
-                .map(|i| {
-                    let mut row = Vec::new();
-                    if big[i] {
-                        for j in 0..n {
-                            if j == i || (big[j] && j < i) || (fixed[i] && fixed[j]) {
-                                continue;
-                            }
-                            let rc = radius[i] + radius[j] + cut_extra;
-                            if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
-                                row.push(j as u32);
-                            }
-                        }
-                        return row;
-                    }
-                    let c = cells[i];
-                    let mut hs = [0usize; 27];
-                    let mut m = 0;
-                    for dx in -1..=1 {
-                        for dy in -1..=1 {
-                            for dz in -1..=1 {
-                                hs[m] = hash([
-                                    wrap(c[0] + dx, 0),
-                                    wrap(c[1] + dy, 1),
-                                    wrap(c[2] + dz, 2),
-                                ]);
-                                m += 1;
-                            }
-                        }
-                    }
-                    hs.sort_unstable();
-                    let mut prev = usize::MAX;
-                    for &h in &hs {
-                        if h == prev {
+            let row_of = |i: usize| {
+                let mut row = Vec::new();
+                if big[i] {
+                    for j in 0..n {
+                        if j == i || (big[j] && j < i) || (fixed[i] && fixed[j]) {
                             continue;
                         }
-                        prev = h;
-                        for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
-                            let j = j as usize;
-                            if j <= i || (fixed[i] && fixed[j]) {
-                                continue;
-                            }
-                            let rc = radius[i] + radius[j] + cut_extra;
-                            if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
-                                row.push(j as u32);
-                            }
+                        let rc = radius[i] + radius[j] + cut_extra;
+                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                            row.push(j as u32);
                         }
                     }
-                    row
-                })
-                .collect();
+                    return row;
+                }
+                let c = cells[i];
+                let mut hs = [0usize; 27];
+                let mut m = 0;
+                for dx in -1..=1 {
+                    for dy in -1..=1 {
+                        for dz in -1..=1 {
+                            hs[m] =
+                                hash([wrap(c[0] + dx, 0), wrap(c[1] + dy, 1), wrap(c[2] + dz, 2)]);
+                            m += 1;
+                        }
+                    }
+                }
+                hs.sort_unstable();
+                let mut prev = usize::MAX;
+                for &h in &hs {
+                    if h == prev {
+                        continue;
+                    }
+                    prev = h;
+                    for &j in &bucket[bstart[h] as usize..bstart[h + 1] as usize] {
+                        let j = j as usize;
+                        if j <= i || (fixed[i] && fixed[j]) {
+                            continue;
+                        }
+                        let rc = radius[i] + radius[j] + cut_extra;
+                        if separation(pbc, pos[i], pos[j]).length_squared() < rc * rc {
+                            row.push(j as u32);
+                        }
+                    }
+                }
+                row
+            };
+            const ROWS: usize = 256;
+            let rows: Vec<Vec<u32>> = par_map(n.div_ceil(ROWS), |k| {
+                (k * ROWS..((k + 1) * ROWS).min(n))
+                    .map(row_of)
+                    .collect::<Vec<_>>()
+            })
+            .into_iter()
+            .flatten()
+            .collect();
             // Assemble (i<j) pairs; big rows may contain j < i (small j) -> swap.
             let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(rows.iter().map(|r| r.len()).sum());
             for (i, row) in rows.iter().enumerate() {
@@ -402,20 +411,26 @@ impl NeighborList {
         let old_pj = std::mem::take(&mut self.pj);
         let old_state = std::mem::take(&mut self.state);
         let old_row = std::mem::take(&mut self.row_start);
-        let state: Vec<ContactState> = pairs
-            .par_iter()
-            .map(|&(i, j)| {
-                let i = i as usize;
-                if i + 1 >= old_row.len() {
-                    return ContactState::default();
-                }
-                let (s, e) = (old_row[i] as usize, old_row[i + 1] as usize);
-                match old_pj[s..e].binary_search(&j) {
-                    Ok(k) => old_state[s + k],
-                    Err(_) => ContactState::default(),
-                }
-            })
-            .collect();
+        let carried = |&(i, j): &(u32, u32)| {
+            let i = i as usize;
+            if i + 1 >= old_row.len() {
+                return ContactState::default();
+            }
+            let (s, e) = (old_row[i] as usize, old_row[i + 1] as usize);
+            match old_pj[s..e].binary_search(&j) {
+                Ok(k) => old_state[s + k],
+                Err(_) => ContactState::default(),
+            }
+        };
+        let np = pairs.len();
+        let state: Vec<ContactState> = par_map(np.div_ceil(4 * PIECE), |k| {
+            let end = ((k + 1) * 4 * PIECE).min(np);
+            pairs[k * 4 * PIECE..end]
+                .iter()
+                .map(carried)
+                .collect::<Vec<_>>()
+        })
+        .concat();
         self.pi = pairs.iter().map(|p| p.0).collect();
         self.pj = pairs.iter().map(|p| p.1).collect();
         self.state = state;
@@ -519,6 +534,32 @@ mod tests {
             let got: Vec<(u32, u32)> = nl.pi.iter().copied().zip(nl.pj.iter().copied()).collect();
             assert!(want.len() > 1000, "test must have many pairs");
             assert_eq!(got, want, "with_big = {with_big}");
+
+            // Built inside a running simulation's team (`pool::par_map`), from a list with
+            // histories, both paths give the same list and carry the same histories.
+            let moved: Vec<DVec3> = pos.iter().map(|&x| x + DVec3::splat(3e-4)).collect();
+            for (k, st) in nl.state.iter_mut().enumerate() {
+                st.shear = DVec3::new(k as f64, 1.0, -2.0);
+            }
+            let rebuilt = |team: Option<usize>| {
+                let team = team.map(crate::pool::Team::new);
+                let _guard = team.as_ref().map(crate::pool::Team::enter);
+                let mut l = nl.clone();
+                l.build(&moved, &radius, &fixed, extra, Some(&pbc));
+                l
+            };
+            let alone = rebuilt(None);
+            assert!(
+                alone.state.iter().any(|st| st.shear.x > 0.0),
+                "histories carried"
+            );
+            for t in [2, 3] {
+                let on_team = rebuilt(Some(t));
+                assert_eq!(on_team.pi, alone.pi, "with_big = {with_big}, team of {t}");
+                assert_eq!(on_team.pj, alone.pj);
+                assert_eq!(on_team.state, alone.state);
+                assert_eq!(on_team.cross, alone.cross);
+            }
         }
     }
 }

@@ -40,6 +40,25 @@ pub(crate) fn on_threads<W: Send, R: Send>(work: Vec<W>, f: impl Fn(W) -> R + Sy
     go(work, &f)
 }
 
+/// `[f(0), …, f(n − 1)]`, computed on the running simulation's [`Team`] where one is active on
+/// this thread (thread t takes the t-th contiguous run of items), else on the current rayon
+/// pool. For a step's passes that rayon ran inside a team (the neighbour-list build): there a
+/// rayon worker woke to compete with the team's spinning worker for the second core. Each
+/// result is its own item's, so the placement changes no bit.
+pub(crate) fn par_map<R: Send>(n: usize, f: impl Fn(usize) -> R + Sync) -> Vec<R> {
+    if n > 1 {
+        if let Some(team) = Team::current() {
+            let s = team.size();
+            let runs = team.map((0..s).collect(), &|t: usize| {
+                (t * n / s..(t + 1) * n / s).map(&f).collect::<Vec<R>>()
+            });
+            return runs.into_iter().flatten().collect();
+        }
+    }
+    use rayon::prelude::*;
+    (0..n).into_par_iter().map(&f).collect()
+}
+
 /// Run `f` with a [`Team`] of the current rayon pool's size active on this thread (none on one
 /// thread), as [`crate::Simulation::run`] has one: a gravity sum called in `f`
 /// ([`crate::GravityTerm::accelerations`]) then runs on the team's threads, as it does in a

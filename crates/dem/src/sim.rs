@@ -93,6 +93,8 @@ pub struct Workspace {
     spin_done: Vec<u32>,
     hot_x: Vec<HotPos>,
     hot_v: Vec<HotVel>,
+    /// Pairs within reach per body block in the last pair pass (for the split between threads).
+    block_within: Vec<u32>,
 }
 
 /// Time-step information for a body set and contact law.
@@ -357,7 +359,7 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
     ws.pair_kind.resize(np, ContactKind::None);
     let nl = &mut ws.nlist;
     // Each thread takes the blocks of its bodies (see `thread_blocks`), in block order.
-    let bounds = thread_blocks(nl, n);
+    let bounds = thread_blocks(nl, &ws.block_within, n);
     ws.cross_out
         .resize(nl.cross.len(), (DVec3::ZERO, DVec3::ZERO));
     let nw = world.walls.len();
@@ -435,18 +437,22 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
         let g = bounds.partition_point(|&b| b <= t.k) - 1;
         work[g].push(t);
     }
-    on_threads(work, |blocks| {
-        for t in blocks {
-            #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
-                unsafe { block_task_avx2(&ctx, t) };
-                continue;
-            }
-            let _ = avx2;
-            block_task::<F4, T, C>(&ctx, t);
-        }
+    let within = on_threads(work, |blocks| {
+        blocks
+            .into_iter()
+            .map(|t| {
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
+                    return unsafe { block_task_avx2(&ctx, t) };
+                }
+                let _ = avx2;
+                block_task::<F4, T, C>(&ctx, t)
+            })
+            .collect::<Vec<u32>>()
     });
+    ws.block_within.clear();
+    ws.block_within.extend(within.into_iter().flatten());
 }
 
 /// Which build of the per-body and per-pair kernels a simulation runs. The AVX2 build of a kernel
@@ -521,15 +527,16 @@ struct BlockTask<'a> {
 unsafe fn block_task_avx2<T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
-) {
+) -> u32 {
     block_task::<crate::lanes::F4Avx, T, C>(ctx, t)
 }
 
 #[inline(always)]
+/// Returns the number of the block's pairs within reach (for the next step's split).
 fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
-) {
+) -> u32 {
     let BlockCtx {
         law,
         law_nc,
@@ -585,6 +592,7 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
             // added in pair order; a pair out of reach adds nothing, so every sum is the
             // pair-by-pair pass's, bit for bit.
             let mut group = PairGroup::default();
+            let mut within = 0u32;
             for q in 0..out.st.len() {
                 let i = pik[q] as usize;
                 let j = pjk[q] as usize;
@@ -613,6 +621,7 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
                 group.slot[group.n] = slot;
                 group.del[group.n] = del;
                 group.n += 1;
+                within += 1;
                 if group.n == 4 {
                     eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
                     group.n = 0;
@@ -688,6 +697,7 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
                 fblk[l] = fb;
                 tblk[l] = tb;
             }
+            within
         }
     }
 }
@@ -813,14 +823,22 @@ fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
 }
 
 /// Per-body cost of a step's passes (drift, walls and body terms, kick) in units of one listed
-/// pair of the pair pass, for splitting the body blocks between threads (a rough figure from
-/// the profile of the bench's settled pile: it moves only the split, never a result).
+/// pair's reach test, for splitting the body blocks between threads (a rough figure from the
+/// profile of the bench's settled pile: it moves only the split, never a result).
 const BODY_COST_IN_PAIRS: u64 = 3;
+
+/// The extra cost of a listed pair within reach (the law, its outputs and force shares) in the
+/// same units: in the bench's settling pile the reach test of 18 000 listed pairs took about a
+/// third of the pair pass and the law of its 5 500 contacts the rest, about six times as much
+/// per pair. Without it a dense block (the bottom of a settling pile, a boulder's) was taken
+/// for as cheap as a dilute one, and one thread waited for the other at every pair pass.
+const WITHIN_REACH_COST_IN_PAIRS: u64 = 6;
 
 /// The body blocks pool thread t takes in every pass of a step: blocks `b[t]..b[t+1]`,
 /// contiguous runs of about equal cost (see [`on_threads`]). From the current neighbour list's
-/// block ranges; before the first build, by bodies alone.
-fn thread_blocks(nl: &NeighborList, n: usize) -> Vec<usize> {
+/// block ranges and the last pair pass's pairs within reach per block; before the first build,
+/// by bodies alone.
+fn thread_blocks(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
     let nblocks = n.div_ceil(BODY_BLOCK);
     let bps = &nl.block_pair_start;
     let costs: Vec<u64> = (0..nblocks)
@@ -831,15 +849,16 @@ fn thread_blocks(nl: &NeighborList, n: usize) -> Vec<usize> {
             } else {
                 0
             };
-            pairs + BODY_COST_IN_PAIRS * bodies as u64
+            let within = within.get(k).map_or(0, |&w| w as u64);
+            pairs + WITHIN_REACH_COST_IN_PAIRS * within + BODY_COST_IN_PAIRS * bodies as u64
         })
         .collect();
     split_by_cost(&costs, rayon::current_num_threads())
 }
 
 /// [`thread_blocks`] as body ranges: thread t takes bodies `e[t]..e[t+1]`.
-fn thread_body_ends(nl: &NeighborList, n: usize) -> Vec<usize> {
-    thread_blocks(nl, n)
+fn thread_body_ends(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
+    thread_blocks(nl, within, n)
         .into_iter()
         .map(|k| (k * BODY_BLOCK).min(n))
         .collect()
@@ -877,7 +896,7 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
         &bodies.constraint[..n],
         &bodies.radius[..n],
     );
-    let ends = thread_body_ends(&ws.nlist, n);
+    let ends = thread_body_ends(&ws.nlist, &ws.block_within, n);
     let refs: Vec<&[DVec3]> = if have_ref {
         ends.windows(2).map(|e| &ref_pos[e[0]..e[1]]).collect()
     } else {
@@ -939,7 +958,7 @@ fn final_integrate(
     );
     let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
     let avx2 = ws.kernels.avx2();
-    let ends = thread_body_ends(&ws.nlist, n);
+    let ends = thread_body_ends(&ws.nlist, &ws.block_within, n);
     let work: Vec<KickChunk> = pieces(&mut bodies.vel, &ends)
         .into_iter()
         .zip(pieces(&mut bodies.omega, &ends))
