@@ -93,7 +93,8 @@ pub struct Workspace {
     spin_done: Vec<u32>,
     hot_x: Vec<HotPos>,
     hot_v: Vec<HotVel>,
-    /// Pairs within reach per body block in the last pair pass (for the split between threads).
+    /// Interacting pairs per body block in the last pair pass that ran on several threads (for
+    /// the split between them; empty otherwise).
     block_within: Vec<u32>,
 }
 
@@ -437,22 +438,33 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
         let g = bounds.partition_point(|&b| b <= t.k) - 1;
         work[g].push(t);
     }
-    let within = on_threads(work, |blocks| {
-        blocks
-            .into_iter()
-            .map(|t| {
-                #[cfg(target_arch = "x86_64")]
-                if avx2 {
-                    // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
-                    return unsafe { block_task_avx2(&ctx, t) };
-                }
-                let _ = avx2;
-                block_task::<F4, T, C>(&ctx, t)
-            })
-            .collect::<Vec<u32>>()
+    let split = work.len() > 1;
+    on_threads(work, |blocks| {
+        for t in blocks {
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU supports AVX2 (checked at run time by `Kernels::avx2`).
+                unsafe { block_task_avx2(&ctx, t) };
+                continue;
+            }
+            let _ = avx2;
+            block_task::<F4, T, C>(&ctx, t);
+        }
     });
+    // Pairs within reach per block, for the next step's split between threads. Counted here
+    // from the kinds rather than in the pair loop, whose registers are all taken; only when the
+    // pass was split (one byte per listed pair).
     ws.block_within.clear();
-    ws.block_within.extend(within.into_iter().flatten());
+    if split {
+        let (bps, kinds) = (&ws.nlist.block_pair_start, &ws.pair_kind);
+        ws.block_within.extend(bps.windows(2).map(|r| {
+            let within = kinds[r[0] as usize..r[1] as usize]
+                .iter()
+                .filter(|&&k| k != ContactKind::None)
+                .count();
+            within as u32
+        }));
+    }
 }
 
 /// Which build of the per-body and per-pair kernels a simulation runs. The AVX2 build of a kernel
@@ -527,16 +539,15 @@ struct BlockTask<'a> {
 unsafe fn block_task_avx2<T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
-) -> u32 {
+) {
     block_task::<crate::lanes::F4Avx, T, C>(ctx, t)
 }
 
 #[inline(always)]
-/// Returns the number of the block's pairs within reach (for the next step's split).
 fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
     ctx: &BlockCtx<'_, T, C>,
     t: BlockTask<'_>,
-) -> u32 {
+) {
     let BlockCtx {
         law,
         law_nc,
@@ -592,7 +603,6 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
             // added in pair order; a pair out of reach adds nothing, so every sum is the
             // pair-by-pair pass's, bit for bit.
             let mut group = PairGroup::default();
-            let mut within = 0u32;
             for q in 0..out.st.len() {
                 let i = pik[q] as usize;
                 let j = pjk[q] as usize;
@@ -621,7 +631,6 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
                 group.slot[group.n] = slot;
                 group.del[group.n] = del;
                 group.n += 1;
-                within += 1;
                 if group.n == 4 {
                     eval_group::<S, T, C>(law, &group, hx, hv, &mut out, dt);
                     group.n = 0;
@@ -697,7 +706,6 @@ fn block_task<S: Quad, T: TangentialModel, C: CohesionModel>(
                 fblk[l] = fb;
                 tblk[l] = tb;
             }
-            within
         }
     }
 }
@@ -827,8 +835,8 @@ fn eval_group<S: Quad, T: TangentialModel, C: CohesionModel>(
 /// profile of the bench's settled pile: it moves only the split, never a result).
 const BODY_COST_IN_PAIRS: u64 = 3;
 
-/// The extra cost of a listed pair within reach (the law, its outputs and force shares) in the
-/// same units: in the bench's settling pile the reach test of 18 000 listed pairs took about a
+/// The extra cost of a listed pair that interacted (within reach with a non-zero force: the law,
+/// its outputs and force shares) in the same units: in the bench's settling pile the reach test of 18 000 listed pairs took about a
 /// third of the pair pass and the law of its 5 500 contacts the rest, about six times as much
 /// per pair. Without it a dense block (the bottom of a settling pile, a boulder's) was taken
 /// for as cheap as a dilute one, and one thread waited for the other at every pair pass.
@@ -836,8 +844,8 @@ const WITHIN_REACH_COST_IN_PAIRS: u64 = 6;
 
 /// The body blocks pool thread t takes in every pass of a step: blocks `b[t]..b[t+1]`,
 /// contiguous runs of about equal cost (see [`on_threads`]). From the current neighbour list's
-/// block ranges and the last pair pass's pairs within reach per block; before the first build,
-/// by bodies alone.
+/// block ranges and the last split pair pass's interacting pairs per block; before the first
+/// build, by bodies alone.
 fn thread_blocks(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
     let nblocks = n.div_ceil(BODY_BLOCK);
     let bps = &nl.block_pair_start;
