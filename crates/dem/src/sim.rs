@@ -95,7 +95,7 @@ pub struct Workspace {
     hot_v: Vec<HotVel>,
     /// Interacting pairs per body block in the last pair pass that ran on several threads (for
     /// the split between them; empty otherwise).
-    block_within: Vec<u32>,
+    block_interacting: Vec<u32>,
 }
 
 /// Time-step information for a body set and contact law.
@@ -360,7 +360,7 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
     ws.pair_kind.resize(np, ContactKind::None);
     let nl = &mut ws.nlist;
     // Each thread takes the blocks of its bodies (see `thread_blocks`), in block order.
-    let bounds = thread_blocks(nl, &ws.block_within, n);
+    let bounds = thread_blocks(nl, &ws.block_interacting, n);
     ws.cross_out
         .resize(nl.cross.len(), (DVec3::ZERO, DVec3::ZERO));
     let nw = world.walls.len();
@@ -451,18 +451,18 @@ fn block_forces<T: TangentialModel, C: CohesionModel>(
             block_task::<F4, T, C>(&ctx, t);
         }
     });
-    // Pairs within reach per block, for the next step's split between threads. Counted here
+    // Interacting pairs per block, for the next step's split between threads. Counted here
     // from the kinds rather than in the pair loop, whose registers are all taken; only when the
     // pass was split (one byte per listed pair).
-    ws.block_within.clear();
+    ws.block_interacting.clear();
     if split {
         let (bps, kinds) = (&ws.nlist.block_pair_start, &ws.pair_kind);
-        ws.block_within.extend(bps.windows(2).map(|r| {
-            let within = kinds[r[0] as usize..r[1] as usize]
+        ws.block_interacting.extend(bps.windows(2).map(|r| {
+            let interacting = kinds[r[0] as usize..r[1] as usize]
                 .iter()
                 .filter(|&&k| k != ContactKind::None)
                 .count();
-            within as u32
+            interacting as u32
         }));
     }
 }
@@ -840,13 +840,13 @@ const BODY_COST_IN_PAIRS: u64 = 3;
 /// third of the pair pass and the law of its 5 500 contacts the rest, about six times as much
 /// per pair. Without it a dense block (the bottom of a settling pile, a boulder's) was taken
 /// for as cheap as a dilute one, and one thread waited for the other at every pair pass.
-const WITHIN_REACH_COST_IN_PAIRS: u64 = 6;
+const INTERACTING_COST_IN_PAIRS: u64 = 6;
 
 /// The body blocks pool thread t takes in every pass of a step: blocks `b[t]..b[t+1]`,
 /// contiguous runs of about equal cost (see [`on_threads`]). From the current neighbour list's
 /// block ranges and the last split pair pass's interacting pairs per block; before the first
 /// build, by bodies alone.
-fn thread_blocks(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
+fn thread_blocks(nl: &NeighborList, interacting: &[u32], n: usize) -> Vec<usize> {
     let nblocks = n.div_ceil(BODY_BLOCK);
     let bps = &nl.block_pair_start;
     let costs: Vec<u64> = (0..nblocks)
@@ -857,16 +857,16 @@ fn thread_blocks(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
             } else {
                 0
             };
-            let within = within.get(k).map_or(0, |&w| w as u64);
-            pairs + WITHIN_REACH_COST_IN_PAIRS * within + BODY_COST_IN_PAIRS * bodies as u64
+            let interacting = interacting.get(k).map_or(0, |&w| w as u64);
+            pairs + INTERACTING_COST_IN_PAIRS * interacting + BODY_COST_IN_PAIRS * bodies as u64
         })
         .collect();
     split_by_cost(&costs, rayon::current_num_threads())
 }
 
 /// [`thread_blocks`] as body ranges: thread t takes bodies `e[t]..e[t+1]`.
-fn thread_body_ends(nl: &NeighborList, within: &[u32], n: usize) -> Vec<usize> {
-    thread_blocks(nl, within, n)
+fn thread_body_ends(nl: &NeighborList, interacting: &[u32], n: usize) -> Vec<usize> {
+    thread_blocks(nl, interacting, n)
         .into_iter()
         .map(|k| (k * BODY_BLOCK).min(n))
         .collect()
@@ -904,7 +904,7 @@ fn initial_integrate(bodies: &mut Bodies, ws: &mut Workspace, dt: f64) -> bool {
         &bodies.constraint[..n],
         &bodies.radius[..n],
     );
-    let ends = thread_body_ends(&ws.nlist, &ws.block_within, n);
+    let ends = thread_body_ends(&ws.nlist, &ws.block_interacting, n);
     let refs: Vec<&[DVec3]> = if have_ref {
         ends.windows(2).map(|e| &ref_pos[e[0]..e[1]]).collect()
     } else {
@@ -966,7 +966,7 @@ fn final_integrate(
     );
     let (cross_out, cross_start, cross) = (&ws.cross_out, &ws.nlist.cross_start, &ws.nlist.cross);
     let avx2 = ws.kernels.avx2();
-    let ends = thread_body_ends(&ws.nlist, &ws.block_within, n);
+    let ends = thread_body_ends(&ws.nlist, &ws.block_interacting, n);
     let work: Vec<KickChunk> = pieces(&mut bodies.vel, &ends)
         .into_iter()
         .zip(pieces(&mut bodies.omega, &ends))
