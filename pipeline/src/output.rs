@@ -2,9 +2,9 @@
 //! (`[figures]`).
 
 use anyhow::{Context, Result};
-use rubble_dag::Outputs;
+use rubble_dag::{Outputs, StageInput};
 use rubble_figures::{render_png, render_svg, Figure};
-use serde::{Deserialize, Serialize};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use serde_json::Value;
 
 /// `values.json`: the numbers a stage produced (read by the report and the snapshots).
@@ -12,6 +12,48 @@ pub(crate) fn json_output(values: Value) -> Outputs {
     let mut bytes = serde_json::to_vec_pretty(&values).expect("values serialise");
     bytes.push(b'\n');
     Outputs::from([("values.json".to_string(), bytes)])
+}
+
+/// `values.json` written through the stage's values type (the same bytes as [`json_output`] of
+/// the equal `json!` value: keys in sorted order).
+pub(crate) fn values_output<T: Serialize>(values: &T) -> Outputs {
+    json_output(to_json(values))
+}
+
+/// A stage's `values.json` read through its values type. The bytes must come back unchanged
+/// when written again, so a key the type lacks, a missing one or a value of another kind is an
+/// error naming the stage, never a silent "missing".
+pub(crate) fn parse_values<T: Serialize + DeserializeOwned>(
+    stage: &str,
+    bytes: &[u8],
+) -> Result<T> {
+    let v: T = serde_json::from_slice(bytes).with_context(|| {
+        format!(
+            "`{stage}`/values.json does not read as {}",
+            std::any::type_name::<T>()
+        )
+    })?;
+    let again = &json_output(to_json(&v))["values.json"];
+    if again.as_slice() != bytes {
+        let at = again
+            .iter()
+            .zip(bytes)
+            .position(|(a, b)| a != b)
+            .unwrap_or(again.len().min(bytes.len()));
+        anyhow::bail!(
+            "`{stage}`/values.json does not round-trip through {} (first difference at byte {at}): the stage wrote keys or kinds its type does not say",
+            std::any::type_name::<T>()
+        );
+    }
+    Ok(v)
+}
+
+/// An upstream stage's values, read through their type ([`parse_values`]).
+pub(crate) fn upstream_values<T: Serialize + DeserializeOwned>(
+    input: &StageInput,
+    stage: &str,
+) -> Result<T> {
+    parse_values(stage, input.upstream_file(stage, "values.json")?)
 }
 
 pub(crate) fn to_json<T: serde::Serialize>(v: &T) -> Value {

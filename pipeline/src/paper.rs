@@ -130,7 +130,7 @@ pub(crate) fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
         .deps(&["population", "failure"]),
         Stage::new(
             "report",
-            23, // v23: each bridge's shape at rest in words; v22: the gaps to the repose-angle limit explained, the claims with their reasons; v21: the friction angle measured, the bridge section at the mid-plane, Fig. 6 marked; v20: the summary's counts in words; v19: captions corrected (Figs. 1, 2); v18: the beyond-the-paper section; v17: every figure captioned; v16: the summary page and terms; v15: the one verdict rule (intervals), the failure modes from the bond network; v14: the protocol table's correction factors and largest force; v13: the paper audited against itself
+            24, // v24: the cohesion-range reading counted as tried; v23: each bridge's shape at rest in words; v22: the gaps to the repose-angle limit explained, the claims with their reasons; v21: the friction angle measured, the bridge section at the mid-plane, Fig. 6 marked; v20: the summary's counts in words; v19: captions corrected (Figs. 1, 2); v18: the beyond-the-paper section; v17: every figure captioned; v16: the summary page and terms; v15: the one verdict rule (intervals), the failure modes from the bond network; v14: the protocol table's correction factors and largest force; v13: the paper audited against itself
             "REPORT.md: every reproduced number beside the paper's, and every figure",
             |c: &Config| report::params(c),
             report::report,

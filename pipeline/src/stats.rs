@@ -22,3 +22,100 @@ pub(crate) fn mean_sd(xs: &[f64]) -> Value {
     json!({"n": xs.len(), "mean": m, "sd": if sd.is_finite() { json!(sd) } else { Value::Null },
            "min": lo, "max": hi, "values": xs})
 }
+
+/// A sample over seeds, written as [`mean_sd`] writes it: `{n, mean, sd, min, max, values}`, `sd`
+/// null below two values, only `{n: 0}` when empty. The stored summary is recomputed from the
+/// values, so reading and writing one gives back the same bytes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Sample {
+    pub values: Vec<f64>,
+}
+
+impl Sample {
+    pub fn of(values: &[f64]) -> Self {
+        Self {
+            values: values.to_vec(),
+        }
+    }
+    pub fn n(&self) -> usize {
+        self.values.len()
+    }
+    /// The mean (None when empty or undefined, as `values.json` writes it: null).
+    pub fn mean(&self) -> Option<f64> {
+        let m = self.values.iter().sum::<f64>() / self.values.len() as f64;
+        (!self.values.is_empty() && m.is_finite()).then_some(m)
+    }
+    /// The sample standard deviation (None below two values).
+    pub fn sd(&self) -> Option<f64> {
+        let m = self.mean()?;
+        let n = self.values.len() as f64;
+        let sd = (self.values.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        (self.values.len() > 1 && sd.is_finite()).then_some(sd)
+    }
+}
+
+impl serde::Serialize for Sample {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        mean_sd(&self.values).serialize(s)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Sample {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Written {
+            n: usize,
+            #[serde(default)]
+            values: Vec<Option<f64>>,
+            #[serde(default)]
+            #[allow(dead_code)]
+            mean: Option<f64>,
+            #[serde(default)]
+            #[allow(dead_code)]
+            sd: Option<f64>,
+            #[serde(default)]
+            #[allow(dead_code)]
+            min: Option<f64>,
+            #[serde(default)]
+            #[allow(dead_code)]
+            max: Option<f64>,
+        }
+        let w = Written::deserialize(d)?;
+        if w.n != w.values.len() {
+            return Err(D::Error::custom(format!(
+                "a sample says n = {} but holds {} values",
+                w.n,
+                w.values.len()
+            )));
+        }
+        Ok(Sample {
+            values: w
+                .values
+                .into_iter()
+                .map(|x| x.unwrap_or(f64::NAN))
+                .collect(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_writes_as_mean_sd_and_reads_back_to_the_same_bytes() {
+        for xs in [vec![], vec![1.5], vec![1.0, 2.0, 4.0]] {
+            let s = Sample::of(&xs);
+            let written = serde_json::to_string(&serde_json::to_value(&s).unwrap()).unwrap();
+            assert_eq!(written, mean_sd(&xs).to_string());
+            let back: Sample = serde_json::from_str(&written).unwrap();
+            assert_eq!(back, s);
+        }
+        assert_eq!(Sample::of(&[1.5]).sd(), None);
+        assert_eq!(Sample::of(&[1.0, 3.0]).mean(), Some(2.0));
+        let lying = r#"{"n": 2, "values": [1.0]}"#;
+        assert!(serde_json::from_str::<Sample>(lying).is_err());
+    }
+}

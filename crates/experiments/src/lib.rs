@@ -17,6 +17,7 @@
 pub mod bridge;
 pub mod checkpoint;
 pub mod error;
+pub mod json_nan;
 pub mod pond;
 pub mod relax;
 pub mod rubble_pile;

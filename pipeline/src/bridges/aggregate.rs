@@ -2,14 +2,16 @@
 //! pooled correction factors, the sensitivity, gravity and preparation checks.
 
 use super::runs::{Run, Variant};
-use crate::output::json_output;
-use crate::stats::mean_sd;
+use super::values::*;
+use crate::output::values_output;
+use crate::stats::Sample;
 use anyhow::{bail, Context, Result};
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::bridge::analysis::mid_plane_index;
 use rubble_experiments::bridge::BridgeSection;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::Value;
+use std::collections::BTreeMap;
 
 #[derive(Deserialize)]
 pub(crate) struct AggParams {
@@ -99,88 +101,57 @@ pub(crate) fn pull_values(input: &StageInput, pull_id: &str) -> Result<Value> {
 
 /// Mean ± sd over seeds of every headline quantity of a set of pulls (their `values.json`); runs
 /// that could not measure a quantity are left out of it and its count says so.
-pub(crate) fn describe_runs(rows: &[Value]) -> Value {
-    let stat = |rows: &[Value], ptr: &str| {
-        mean_sd(
+pub(crate) fn describe_runs(rows: &[Value]) -> RunStats {
+    let stat = |ptr: &str| {
+        Sample::of(
             &rows
                 .iter()
                 .filter_map(|v| v["summary"].pointer(ptr).and_then(Value::as_f64))
                 .collect::<Vec<_>>(),
         )
     };
-    let mut d = serde_json::Map::new();
-    for (name, ptr) in [
-        ("yield_stress_pa", "/section/yield_stress_pa"),
-        (
-            "yield_delta_f_over_section_pa",
-            "/section/delta_f_over_section_pa",
-        ),
-        ("max_tension_n", "/max_tension_n"),
-        ("max_connected_delta_f_n", "/max_connected_delta_f_n"),
-        ("onset_delta_f_n", "/onset/delta_f_n"),
-        ("linear_slope_n_per_m", "/linear/fit/slope"),
-        ("bridge_radius_m", "/section/radius_m"),
-        (
-            "centre_packing_fraction",
-            "/profile/centre_packing_fraction",
-        ),
-        ("tension_fraction_at_yield", "/factors/tension_fraction"),
-        ("cone_mean_abs_cos_at_yield", "/factors/cone_mean_abs_cos"),
-        (
-            "tension_force_ratio_at_yield",
-            "/factors/tension_force_ratio",
-        ),
-        ("coordination_at_yield", "/factors/coordination"),
-        ("s_yy_direct_n_per_m", "/section/s_yy_direct_n_m"),
-        ("s_yy_product_n_per_m", "/s_yy_product_n_m"),
-    ] {
-        d.insert(name.into(), stat(rows, ptr));
-    }
+    let s_yy_product = stat("/s_yy_product_n_m");
     // The product in the convention of the paper's printed s_yy: its 1.56e-4 N/m is its own
     // factors' product divided by π (row corrected_s_yy_from_factors), i.e. a force per π r_b²
     // rather than per r_b²; the same π divides ours, so the row compares like with like.
-    let over_pi: Vec<f64> = d["s_yy_product_n_per_m"]["values"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(Value::as_f64)
-                .map(|x| x / std::f64::consts::PI)
-                .collect()
-        })
-        .unwrap_or_default();
-    d.insert(
-        "s_yy_product_over_pi_n_per_m".into(),
-        if over_pi.is_empty() {
-            json!({"n": 0})
-        } else {
-            mean_sd(&over_pi)
-        },
-    );
-    d.insert(
-        "settle_time_s".into(),
-        mean_sd(
+    let over_pi: Vec<f64> = s_yy_product
+        .values
+        .iter()
+        .filter(|x| x.is_finite())
+        .map(|x| x / std::f64::consts::PI)
+        .collect();
+    RunStats {
+        yield_stress_pa: stat("/section/yield_stress_pa"),
+        yield_delta_f_over_section_pa: stat("/section/delta_f_over_section_pa"),
+        max_tension_n: stat("/max_tension_n"),
+        max_connected_delta_f_n: stat("/max_connected_delta_f_n"),
+        onset_delta_f_n: stat("/onset/delta_f_n"),
+        linear_slope_n_per_m: stat("/linear/fit/slope"),
+        bridge_radius_m: stat("/section/radius_m"),
+        centre_packing_fraction: stat("/profile/centre_packing_fraction"),
+        tension_fraction_at_yield: stat("/factors/tension_fraction"),
+        cone_mean_abs_cos_at_yield: stat("/factors/cone_mean_abs_cos"),
+        tension_force_ratio_at_yield: stat("/factors/tension_force_ratio"),
+        coordination_at_yield: stat("/factors/coordination"),
+        s_yy_direct_n_per_m: stat("/section/s_yy_direct_n_m"),
+        s_yy_product_n_per_m: s_yy_product,
+        s_yy_product_over_pi_n_per_m: Sample::of(&over_pi),
+        settle_time_s: Sample::of(
             &rows
                 .iter()
                 .filter_map(|v| v["settle_time_s"].as_f64())
                 .collect::<Vec<_>>(),
         ),
-    );
-    d.insert(
-        "all_settled".into(),
-        json!(rows.iter().all(|v| v["settled"].as_bool() == Some(true))),
-    );
-    d.insert(
-        "all_apart".into(),
-        json!(rows.iter().all(|v| v["apart"].as_bool() == Some(true))),
-    );
-    Value::Object(d)
+        all_settled: rows.iter().all(|v| v["settled"].as_bool() == Some(true)),
+        all_apart: rows.iter().all(|v| v["apart"].as_bool() == Some(true)),
+    }
 }
 
 pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     let p: AggParams = input.params()?;
     let b = &p.bridges;
     let describe = describe_runs;
-    let mut layers = serde_json::Map::new();
+    let mut layers = BTreeMap::new();
     let mut pool = vec![];
     for s in &b.layer_series {
         let rows = summaries(input, s, 1.0, true, &b.seeds)?;
@@ -189,18 +160,22 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     }
     // §4.3's correction factors come from "our simulations": every seed of every layer count.
     let layer_pool = describe(&pool);
-    let ratio = &layer_pool["tension_force_ratio_at_yield"];
-    let inverse = match (ratio["mean"].as_f64(), ratio["sd"].as_f64()) {
+    let ratio = &layer_pool.tension_force_ratio_at_yield;
+    let inverse = match ratio.mean() {
         // First-order propagation: sd(1/x) = sd(x)/x².
-        (Some(m), sd) => json!({"n": ratio["n"], "mean": 1.0 / m, "sd": sd.map(|s| s / (m * m))}),
-        _ => json!({"n": 0}),
+        Some(m) => Estimate {
+            n: ratio.n(),
+            mean: Some(1.0 / m),
+            sd: ratio.sd().map(|s| s / (m * m)),
+        },
+        None => Estimate::default(),
     };
     let control = describe(&summaries(input, &b.control, 0.0, false, &b.seeds)?);
     let mut scaling = vec![];
-    let mut by_cs = serde_json::Map::new();
+    let mut by_cs = BTreeMap::new();
     for &cs in &b.cohesion_scaling.cs {
         let rows = summaries(input, &b.cohesion_scaling.system, cs, true, &b.seeds)?;
-        let y = mean_sd(
+        let y = Sample::of(
             &rows
                 .iter()
                 .filter_map(|v| {
@@ -211,7 +186,11 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
                 .collect::<Vec<_>>(),
         );
         by_cs.insert(format!("{cs}"), y.clone());
-        scaling.push(json!({"cs": cs, "yield_stress_over_cs_pa": y, "all": describe(&rows)}));
+        scaling.push(CohesionRun {
+            cs,
+            yield_stress_over_cs_pa: y,
+            all: describe(&rows),
+        });
     }
     // σ_Y = s / r̄: least squares through the origin in x = 1/r̄ over every seed of every system.
     let mut sweep = vec![];
@@ -228,7 +207,11 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
             }
         }
         let r = rows.first().and_then(|v| v["mean_grain_radius_m"].as_f64());
-        sweep.push(json!({"system": s, "mean_grain_radius_m": r, "all": describe(&rows)}));
+        sweep.push(GrainSystem {
+            system: s.clone(),
+            mean_grain_radius_m: r,
+            all: describe(&rows),
+        });
     }
     if sweep.is_empty() {
         bail!("profile lists no grain_sweep systems");
@@ -237,9 +220,10 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
 
     // Sensitivity: the same system with k_n scaled or another μ, beside the base runs.
     let sens = &b.sensitivity;
-    let mut sensitivity = vec![
-        json!({"change": "none", "all": describe(&summaries(input, &sens.system, 1.0, true, &b.seeds)?)}),
-    ];
+    let mut sensitivity = vec![SensitivityRun {
+        change: "none".into(),
+        all: describe(&summaries(input, &sens.system, 1.0, true, &b.seeds)?),
+    }];
     for (label, v) in sens
         .kn_factors
         .iter()
@@ -251,7 +235,10 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         )
     {
         let rows = variant_summaries(input, &sens.system, 1.0, true, &b.seeds, v)?;
-        sensitivity.push(json!({"change": label, "all": describe(&rows)}));
+        sensitivity.push(SensitivityRun {
+            change: label,
+            all: describe(&rows),
+        });
     }
 
     // Gravity check: a headline number passes when a cheaper gravity moves its seed mean by less
@@ -259,66 +246,95 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     let g = &b.gravity_check;
     let seeds_of = |v: Variant| variant_summaries(input, &g.system, 1.0, true, &g.seeds, v);
     let dr = describe(&seeds_of(Variant::ReferenceGravity)?);
-    let compare = |dp: &Value| {
+    let compare = |dp: &RunStats| -> (Vec<GravityQuantity>, bool) {
         let mut checks = vec![];
         for q in GRAVITY_CHECK_QUANTITIES {
-            let (mp, mr, sd) = (
-                dp[q]["mean"].as_f64(),
-                dr[q]["mean"].as_f64(),
-                dr[q]["sd"].as_f64(),
+            let (sp, sr) = (
+                dp.quantity(q).expect("a listed quantity"),
+                dr.quantity(q).expect("a listed quantity"),
             );
+            let (mp, mr, sd) = (sp.mean(), sr.mean(), sr.sd());
             let shift = mp.zip(mr).map(|(a, b)| a - b);
             let within = shift.zip(sd).map(|(d, s)| d.abs() < s);
-            // Beside the criterion (the shift below the reference seeds' sd): the shift over its standard error (Welch), i.e.
-            // whether 3 seeds a side can tell the two modes apart at all.
-            let var_of_mean = |d: &Value| {
-                let n = d["n"].as_f64()?;
-                d["sd"].as_f64().map(|s| s * s / n)
-            };
-            let se = var_of_mean(&dp[q])
-                .zip(var_of_mean(&dr[q]))
+            // Beside the criterion (the shift below the reference seeds' sd): the shift over its
+            // standard error (Welch), i.e. whether 3 seeds a side can tell the two modes apart.
+            let var_of_mean = |s: &Sample| s.sd().map(|sd| sd * sd / s.n() as f64);
+            let se = var_of_mean(sp)
+                .zip(var_of_mean(sr))
                 .map(|(a, b)| (a + b).sqrt());
             let t = shift.zip(se).and_then(|(d, e)| (e > 0.0).then_some(d / e));
-            checks.push(json!({"quantity": q, "profile": dp[q], "reference": dr[q],
-                               "shift": shift, "reference_sd": sd, "within_spread": within,
-                               "shift_over_standard_error": t}));
+            checks.push(GravityQuantity {
+                quantity: q.to_string(),
+                profile: sp.clone(),
+                reference: sr.clone(),
+                shift,
+                reference_sd: sd,
+                within_spread: within,
+                shift_over_standard_error: t,
+            });
         }
-        let all_within = checks
-            .iter()
-            .all(|c| c["within_spread"].as_bool() == Some(true));
+        let all_within = checks.iter().all(|c| c.within_spread == Some(true));
         (checks, all_within)
     };
     let (checks, all_within) = compare(&describe(&seeds_of(Variant::Base)?));
     let large = match &b.gravity_large {
         Some(l) => {
             let (checks, all_within) = compare(&describe(&seeds_of(Variant::LargeGravity)?));
-            json!({"gravity": l, "quantities": checks, "all_within_spread": all_within})
+            Some(LargeGravityCheck {
+                gravity: *l,
+                quantities: checks,
+                all_within_spread: all_within,
+            })
         }
-        None => Value::Null,
+        None => None,
     };
     // Preparation check: the same seeds settled cohesive (base) and settled dry, both pulled at C_s = 1.
     let pc = &b.preparation_check;
-    let preparation = json!({
-        "system": pc.system,
-        "seeds": pc.seeds,
-        "settled_cohesive": describe(&summaries(input, &pc.system, 1.0, true, &pc.seeds)?),
-        "settled_dry": describe(&variant_summaries(input, &pc.system, 1.0, true, &pc.seeds, Variant::DrySettle)?),
-    });
-    Ok(json_output(json!({
-        "fidelity": b.fidelity,
-        "seeds": b.seeds,
-        "hamaker_n_per_m": p.hamaker_n_per_m,
-        "layers": layers,
-        "layer_pool": layer_pool,
-        "correction": {"tension_force_ratio_inverse": inverse},
-        "control": control,
-        "cohesion_scaling": {"system": b.cohesion_scaling.system, "runs": scaling,
-                             "yield_over_cs_pa": by_cs},
-        "grain_sweep": {"systems": sweep, "fitted_s_yy_n_per_m": fitted_s_yy},
-        "sensitivity": {"system": sens.system, "runs": sensitivity},
-        "gravity_check": {"system": g.system, "seeds": g.seeds, "profile_gravity": b.gravity,
-                          "reference_gravity": g.reference, "quantities": checks,
-                          "all_within_spread": all_within, "large": large},
-        "preparation_check": preparation,
-    })))
+    let preparation = PreparationCheckValues {
+        system: pc.system.clone(),
+        seeds: pc.seeds.clone(),
+        settled_cohesive: describe(&summaries(input, &pc.system, 1.0, true, &pc.seeds)?),
+        settled_dry: describe(&variant_summaries(
+            input,
+            &pc.system,
+            1.0,
+            true,
+            &pc.seeds,
+            Variant::DrySettle,
+        )?),
+    };
+    Ok(values_output(&BridgesValues {
+        fidelity: b.fidelity.clone(),
+        seeds: b.seeds.clone(),
+        hamaker_n_per_m: p.hamaker_n_per_m,
+        layers,
+        layer_pool,
+        correction: Correction {
+            tension_force_ratio_inverse: inverse,
+        },
+        control,
+        cohesion_scaling: CohesionScaling {
+            system: b.cohesion_scaling.system.clone(),
+            runs: scaling,
+            yield_over_cs_pa: by_cs,
+        },
+        grain_sweep: GrainSweep {
+            systems: sweep,
+            fitted_s_yy_n_per_m: fitted_s_yy,
+        },
+        sensitivity: Sensitivity {
+            system: sens.system.clone(),
+            runs: sensitivity,
+        },
+        gravity_check: GravityCheckValues {
+            system: g.system.clone(),
+            seeds: g.seeds.clone(),
+            profile_gravity: b.gravity,
+            reference_gravity: g.reference,
+            quantities: checks,
+            all_within_spread: all_within,
+            large,
+        },
+        preparation_check: preparation,
+    }))
 }

@@ -8,6 +8,7 @@ pub mod figures;
 pub mod report;
 pub mod runs;
 pub mod stages;
+pub mod values;
 
 use crate::config::Config;
 use crate::protocol::protocol_stage;

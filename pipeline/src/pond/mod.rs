@@ -8,6 +8,7 @@ pub mod config;
 pub mod figures;
 pub mod report;
 pub mod stages;
+pub mod values;
 
 use crate::config::Config;
 use figures::fig_pond;

@@ -1,8 +1,10 @@
 //! The stage functions of this section (registered in `mod.rs`).
 
+use super::values::*;
+use crate::bridges::values::BridgesValues;
 use crate::checkpoint::StageCheckpoints;
-use crate::output::json_output;
-use crate::stats::mean_sd;
+use crate::output::{json_output, upstream_values, values_output};
+use crate::stats::Sample;
 use anyhow::{Context, Result};
 use glam::DVec3;
 use rubble_dag::{Outputs, StageInput};
@@ -291,23 +293,25 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
         if k == 0 {
             base_onset = onset.clone();
         }
-        containers.push(json!({
-            "radius_m": r,
-            "onset_delta_f_n": mean_sd(&onset),
-            "max_tension_n": mean_sd(&col(&vs, "/max_tension_n")),
-            "grains_lifted": mean_sd(&col(&vs, "/grains_lifted")),
-            "all_out": vs.iter().all(|v| v["out"] == json!(true)),
-            "all_settled": vs.iter().all(|v| v["settled_pond"] == json!(true)),
-            "onsets_found": onset.len(),
-            "zero_pull": {
-                "max_regolith_tension_n": mean_sd(&col(&holds, "/max_regolith_tension_n")),
-                "rise_speed_m_s": mean_sd(&col(&holds, "/rise_speed_m_s")),
-                "rise_at_ramp_start_m": mean_sd(
-                    &holds.iter().filter_map(|h| h.pointer("/rise_m/1").and_then(Value::as_f64)).collect::<Vec<_>>()),
-                "pushed_out": holds.iter().filter(|h| h["pushed_out"] == json!(true)).count(),
-                "pulls": holds.len(),
+        containers.push(Container {
+            radius_m: r,
+            onset_delta_f_n: Sample::of(&onset),
+            max_tension_n: Sample::of(&col(&vs, "/max_tension_n")),
+            grains_lifted: Sample::of(&col(&vs, "/grains_lifted")),
+            all_out: vs.iter().all(|v| v["out"] == json!(true)),
+            all_settled: vs.iter().all(|v| v["settled_pond"] == json!(true)),
+            onsets_found: onset.len(),
+            zero_pull: ZeroPull {
+                max_regolith_tension_n: Sample::of(&col(&holds, "/max_regolith_tension_n")),
+                rise_speed_m_s: Sample::of(&col(&holds, "/rise_speed_m_s")),
+                rise_at_ramp_start_m: Sample::of(&col(&holds, "/rise_m/1")),
+                pushed_out: holds
+                    .iter()
+                    .filter(|h| h["pushed_out"] == json!(true))
+                    .count(),
+                pulls: holds.len(),
             },
-        }));
+        });
     }
     // Container independence: each other container's mean onset against the base's, within
     // twice the standard error of the difference (from the seeds).
@@ -323,10 +327,7 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     };
     let mut independence = vec![];
     for c in containers.iter().skip(1) {
-        let other = c["onset_delta_f_n"]["values"]
-            .as_array()
-            .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
-            .unwrap_or_default();
+        let other: Vec<f64> = c.onset_delta_f_n.values.clone();
         if base_onset.is_empty() || other.is_empty() {
             continue;
         }
@@ -343,79 +344,80 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
         // forces are ≤ 0 and the onsets are upper bounds read on a creeping boulder: their
         // difference measures how fast the bed pushes, not a strength, so it is no test of
         // whether the strength depends on the container.
-        let all_pushed = |c: &Value| {
-            let z = &c["zero_pull"];
-            z["pulls"].as_u64().is_some_and(|n| n > 0) && z["pushed_out"] == z["pulls"]
+        let all_pushed = |c: &Container| {
+            let z = &c.zero_pull;
+            z.pulls > 0 && z.pushed_out == z.pulls
         };
         let both_pushed = all_pushed(&containers[0]) && all_pushed(c);
-        independence.push(json!({
-            "both_pushed_out": both_pushed,
-            "radius_m": c["radius_m"],
-            "difference_n": mb - ma,
-            "two_standard_errors_n": 2.0 * se,
-            "seeds": other.len(),
-            "verdict": if both_pushed { "both ≤ 0: pushed out at zero net pull in both containers, so the onsets are upper bounds and their difference is the bed's push, not a strength" }
+        independence.push(Independence {
+            both_pushed_out: both_pushed,
+            radius_m: c.radius_m,
+            difference_n: mb - ma,
+            two_standard_errors_n: 2.0 * se,
+            seeds: other.len(),
+            verdict: if both_pushed { "both ≤ 0: pushed out at zero net pull in both containers, so the onsets are upper bounds and their difference is the bed's push, not a strength" }
                        else if !se.is_finite() { "unresolved (one seed in each)" }
                        else if (mb - ma).abs() <= 2.0 * se { "independent within the spread" }
-                       else { "differs" },
-        }));
+                       else { "differs" }
+                .to_string(),
+        });
     }
     let r0 = p.container_radii_m[0];
     let rate = if p.rate_check_factor != 1.0 {
         let a = pull_values(r0, p.seeds[0], 1.0)?;
         let b = pull_values(r0, p.seeds[0], p.rate_check_factor)?;
         let (oa, ob) = (a["onset_delta_f_n"].as_f64(), b["onset_delta_f_n"].as_f64());
-        json!({
-            "factor": p.rate_check_factor,
-            "onset_delta_f_n": [oa, ob],
-            "max_tension_n": [a["max_tension_n"], b["max_tension_n"]],
-            "relative_change": match (oa, ob) {
+        Some(RateCheck {
+            factor: p.rate_check_factor,
+            onset_delta_f_n: [oa, ob],
+            max_tension_n: [a["max_tension_n"].as_f64(), b["max_tension_n"].as_f64()],
+            relative_change: match (oa, ob) {
                 (Some(x), Some(y)) if x != 0.0 => Some((y - x) / x.abs()),
                 _ => None,
             },
         })
     } else {
-        Value::Null
+        None
     };
     // The paper's numbers beside ours.
     let paper_pond_n = 0.04;
     let paper_l4_n = 0.007;
-    let ours_l4 = input
+    let ours_l4: Option<BridgesValues> = input
         .upstream
         .get("bridges")
-        .and_then(|_| input.upstream_json::<Value>("bridges", "values.json").ok());
+        .map(|_| upstream_values(input, "bridges"))
+        .transpose()?;
     // The L4 bridge's breaking force as the bridges section defines it (the largest load-step
     // mean of the bridge's tension, row bridge_max_force_L4): one definition for both rows.
     let l4_max = ours_l4
         .as_ref()
-        .and_then(|v| v.pointer("/layers/L4_2-3/max_tension_n/mean"))
-        .and_then(Value::as_f64);
+        .and_then(|v| v.layers.get("L4_2-3"))
+        .and_then(|l| l.max_tension_n.mean());
     let our_s_yy = ours_l4
         .as_ref()
-        .and_then(|v| v.pointer("/layer_pool/s_yy_direct_n_per_m/mean"))
-        .and_then(Value::as_f64);
+        .and_then(|v| v.layer_pool.s_yy_direct_n_per_m.mean());
     let (m0, _) = stat(&base_onset);
     // Effective-area model: a boulder of radius R against a flat bed, A_eff → 2πR², times s_yy/r̄.
     let r_b = rubble_experiments::bridge::system::BOULDER_RADIUS_M;
     let a_flat = 2.0 * std::f64::consts::PI * r_b * r_b;
     let model = |s_yy: f64| a_flat * s_yy / p.mean_grain_radius_m;
-    Ok(json_output(json!({
-        "containers": containers,
-        "container_independence": independence,
-        "rate_check": rate,
-        "paper_detachment_n": paper_pond_n,
-        "paper_l4_bridge_n": paper_l4_n,
-        "paper_ratio_to_l4": paper_pond_n / paper_l4_n,
-        "detachment_n": if base_onset.is_empty() { None } else { Some(m0) },
-        "our_l4_bridge_max_tension_n": l4_max,
-        "our_ratio_to_l4": l4_max.filter(|_| !base_onset.is_empty()).map(|l| m0 / l),
-        "effective_area_model": {
-            "area_m2": a_flat,
-            "mean_grain_radius_m": p.mean_grain_radius_m,
-            "printed_s_yy_n_per_m": p.s_yy_n_per_m,
-            "force_printed_s_yy_n": model(p.s_yy_n_per_m),
-            "our_s_yy_n_per_m": our_s_yy,
-            "force_our_s_yy_n": our_s_yy.map(model),
+    Ok(values_output(&PondValues {
+        containers,
+        container_independence: independence,
+        rate_check: rate,
+        paper_detachment_n: paper_pond_n,
+        paper_l4_bridge_n: paper_l4_n,
+        paper_ratio_to_l4: paper_pond_n / paper_l4_n,
+        detachment_n: (!base_onset.is_empty()).then_some(m0),
+        our_l4_bridge_max_tension_n: l4_max,
+        our_ratio_to_l4: l4_max.filter(|_| !base_onset.is_empty()).map(|l| m0 / l),
+        effective_area_model: EffectiveAreaModel {
+            area_m2: a_flat,
+            mean_grain_radius_m: p.mean_grain_radius_m,
+            printed_s_yy_n_per_m: p.s_yy_n_per_m,
+            force_printed_s_yy_n: model(p.s_yy_n_per_m),
+            our_s_yy_n_per_m: our_s_yy,
+            force_our_s_yy_n: our_s_yy.map(model),
         },
-    })))
+    }))
 }

@@ -5,14 +5,16 @@
 pub mod config;
 pub mod report;
 pub mod settle_length;
+pub mod values;
 
 use crate::bridges::aggregate::*;
 use crate::bridges::runs::protocol_runs;
-use crate::output::json_output;
+use crate::output::values_output;
 use anyhow::Result;
 use rubble_dag::{Outputs, StageInput};
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::Value;
+use values::{ProtocolReading, ProtocolValues};
 
 /// The protocol study's table: per reading, mean ± sd over its seeds of every headline quantity
 /// (the same `describe_runs` as the §4 aggregate), beside the base.
@@ -34,16 +36,18 @@ pub(crate) fn protocol_stage(input: &StageInput) -> Result<Outputs> {
             None => groups.push((reading, vec![id], vec![v])),
         }
     }
-    let readings: Vec<Value> = groups
-        .iter()
-        .map(|(reading, ids, rows)| {
-            json!({"reading": reading, "runs": ids, "stats": describe_runs(rows)})
+    let readings: Vec<ProtocolReading> = groups
+        .into_iter()
+        .map(|(reading, runs, rows)| ProtocolReading {
+            reading,
+            stats: describe_runs(&rows),
+            runs,
         })
         .collect();
-    Ok(json_output(json!({
-        "system": p.protocol.system,
-        "seeds": p.protocol.seeds,
-        "ramp_interval_factor": p.protocol.ramp_interval_factor,
-        "readings": readings,
-    })))
+    Ok(values_output(&ProtocolValues {
+        system: p.protocol.system.clone(),
+        seeds: p.protocol.seeds.clone(),
+        ramp_interval_factor: p.protocol.ramp_interval_factor,
+        readings,
+    }))
 }

@@ -1,8 +1,9 @@
 //! The report's protocol-study section.
 
+use super::values::ProtocolValues;
 use crate::bridges::report::paper_cone_projection;
 use crate::report::expected::{compare, ExpectedFile};
-use crate::report::format::{ms, sig, stat_text};
+use crate::report::format::{json_num, json_text, ms, sample_text, sig, stat_text};
 use anyhow::Result;
 use serde_json::Value;
 use std::fmt::Write;
@@ -12,7 +13,7 @@ use std::fmt::Write;
 /// the seed spread), then the conclusion the rows support.
 pub(crate) fn protocol_section(
     md: &mut String,
-    pr: &Value,
+    pr: &ProtocolValues,
     file: &ExpectedFile,
     sim_source: &str,
     paper_fidelity: bool,
@@ -22,7 +23,7 @@ pub(crate) fn protocol_section(
         "## Which reading of the set-up gives the paper's bridges?\n"
     )?;
     writeln!(md, "System {} over seeds {} ({sim_source}). Each row changes one choice from the base, a combination `a+b` two (settled cohesive, friction cap `adhesive_net`, contact-only van der Waals, +10 % every 5 s, 0.5 m boulders); configs/profiles/*.toml `[bridges.protocol]` says why each reading is plausible. A cell is `mean ± sd` and ✓ where the paper's value lies within its printed precision plus the seeds' spread (the rule of the table above), ✗ where not, `?` where that band is wider than the value. Slow ramp: the interval × {}.\n",
-        pr["system"].as_str().unwrap_or("?"), pr["seeds"], pr["ramp_interval_factor"])?;
+        pr.system, json_text(&pr.seeds), json_num(pr.ramp_interval_factor))?;
     // (column title, stats key, expected row, scale to the printed unit)
     let columns: [(&str, &str, &str, f64); 7] = [
         ("radius [m]", "bridge_radius_m", "bridge_radius_L1", 1.0),
@@ -92,18 +93,11 @@ pub(crate) fn protocol_section(
     }
     writeln!(md, " — | — |")?;
     let mut matches: Vec<(String, Vec<&str>)> = vec![];
-    for r in pr["readings"]
-        .as_array()
-        .map(Vec::as_slice)
-        .unwrap_or_default()
-    {
-        let name = r["reading"].as_str().unwrap_or("?");
-        let st = &r["stats"];
-        write!(
-            md,
-            "| `{name}` | {} |",
-            r["runs"].as_array().map_or(0, Vec::len)
-        )?;
+    for r in &pr.readings {
+        let name = r.reading.as_str();
+        // The expected rows point into the stats as `values.json` writes them.
+        let st = serde_json::to_value(&r.stats)?;
+        write!(md, "| `{name}` | {} |", r.runs.len())?;
         let mut hit = vec![];
         for (title, key, id, scale) in &columns {
             let Some(e) = expected(id) else {
@@ -113,7 +107,7 @@ pub(crate) fn protocol_section(
             let mut e = e.clone();
             e.pointer = format!("/{key}");
             e.scale = *scale;
-            let c = compare(&e, Some(st))?;
+            let c = compare(&e, Some(&st))?;
             let mark = match c.status {
                 "pass" => "✓",
                 "MISMATCH" => "✗",
@@ -128,17 +122,16 @@ pub(crate) fn protocol_section(
                 None => write!(md, " not measured |")?,
             }
         }
-        let mt = &st["max_tension_n"];
         writeln!(
             md,
             " {} | {}, {} |",
-            stat_text(mt["mean"].as_f64(), mt["sd"].as_f64(), mt["n"].as_u64()),
-            if st["all_settled"].as_bool() == Some(true) {
+            sample_text(&r.stats.max_tension_n, 1.0),
+            if r.stats.all_settled {
                 "all settled"
             } else {
                 "NOT all settled"
             },
-            if st["all_apart"].as_bool() == Some(true) {
+            if r.stats.all_apart {
                 "all apart"
             } else {
                 "not all apart"
@@ -169,18 +162,12 @@ pub(crate) fn protocol_section(
         sig(paper_cone),
         sig(1.0 / 11.25)
     )?;
-    for r in pr["readings"]
-        .as_array()
-        .map(Vec::as_slice)
-        .unwrap_or_default()
-    {
-        write!(md, "| `{}` |", r["reading"].as_str().unwrap_or("?"))?;
+    for r in &pr.readings {
+        write!(md, "| `{}` |", r.reading)?;
         for (_, key) in &factor_cols {
-            let v = &r["stats"][*key];
-            if v["mean"].is_null() {
-                write!(md, " not measured |")?;
-            } else {
-                write!(md, " {} |", ms(v))?;
+            match r.stats.quantity(key).filter(|v| v.mean().is_some()) {
+                Some(v) => write!(md, " {} |", sample_text(v, 1.0))?,
+                None => write!(md, " not measured |")?,
             }
         }
         writeln!(md)?;
@@ -198,7 +185,7 @@ pub(crate) fn protocol_section(
         "from a reduced-fidelity profile, so it exercises the study and is not a replication result; `make paper` runs it at the paper's grain counts"
     };
     if geometry_and_strength.is_empty() {
-        writeln!(md, "**Conclusion.** No reading tried here gives the paper's L1 2–3 bridge radius together with its yield stress (either reading of yield): the §4 numbers do not follow from the stated model under any of these set-ups. Matched numbers per reading: {}. This table is {sure}. Still untried: the cited settling method (Sanchez et al. 2004; Sánchez & Scheeres 2011) and a cohesion range beyond contact could not be built as readings, because neither source's method text is reachable offline (the stored copies hold abstracts only; docs/literature.md records the search), so the base's settling (dissipative, quenched, verified free) and contact-only cohesion remain the project's documented choices.\n",
+        writeln!(md, "**Conclusion.** No reading tried here gives the paper's L1 2–3 bridge radius together with its yield stress (either reading of yield): the §4 numbers do not follow from the stated model under any of these set-ups. Matched numbers per reading: {}. This table is {sure}. Still untried: the cited settling method (Sanchez et al. 2004; Sánchez & Scheeres 2011) could not be built as a reading, because its method text is not reachable offline (the stored copies hold abstracts only; docs/literature.md records the search), so the base's settling (dissipative, quenched, verified free) remains the project's documented choice.\n",
             matches.iter().map(|(n, h)| format!("`{n}`: {}", if h.is_empty() { "none".to_string() } else { h.join(", ") })).collect::<Vec<_>>().join("; "))?;
     } else {
         writeln!(md, "**Conclusion.** The reading(s) {} give the paper's L1 2–3 bridge radius together with a yield stress within its precision; the other rows do not. This table is {sure}. A reading that matches becomes the paper profile only after it also matches L1–L4 and the grain-size sweep.\n",

@@ -15,18 +15,6 @@ pub(crate) fn sig(x: f64) -> String {
     }
 }
 
-/// `mean ± sd` of an ensemble value at `ptr` (or its single value), in `scale` units.
-pub(crate) fn ens(v: &Value, ptr: &str, scale: f64) -> String {
-    let Some(x) = v.pointer(ptr) else {
-        return "—".into();
-    };
-    stat_text(
-        x.get("mean").and_then(Value::as_f64).map(|m| m * scale),
-        x.get("sd").and_then(Value::as_f64).map(|m| m * scale),
-        x.get("n").and_then(Value::as_u64),
-    )
-}
-
 /// `mean ± sd (n = …)`, `mean (n = …)` without a spread, the bare value outside an ensemble.
 pub(crate) fn stat_text(mean: Option<f64>, sd: Option<f64>, n: Option<u64>) -> String {
     match (mean, sd, n) {
@@ -52,4 +40,24 @@ pub(crate) fn band_text(band: [f64; 2]) -> String {
         (false, true) => format!("≤ {}", sig(band[1])),
         (false, false) => "any".into(),
     }
+}
+
+/// [`stat_text`] of a typed sample, in `scale` units.
+pub(crate) fn sample_text(s: &crate::stats::Sample, scale: f64) -> String {
+    stat_text(
+        s.mean().map(|m| m * scale),
+        s.sd().map(|m| m * scale),
+        Some(s.n() as u64),
+    )
+}
+
+/// A number as `values.json` writes it (`0.0`, `2.5e-5`): the report quotes parameters the way
+/// the stage files show them.
+pub(crate) fn json_num(x: f64) -> String {
+    Value::from(x).to_string()
+}
+
+/// A value as `values.json` writes it, on one line (`[1,2,3]`, `{"mode":"direct",…}`).
+pub(crate) fn json_text<T: serde::Serialize>(x: &T) -> String {
+    serde_json::to_value(x).map_or("?".into(), |v| v.to_string())
 }

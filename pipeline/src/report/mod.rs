@@ -13,6 +13,7 @@ pub mod terms;
 
 use crate::bridges::report::bridges_section;
 use crate::config::Config;
+use crate::output::parse_values;
 use crate::pond::report::pond_section;
 use crate::protocol::report::protocol_section;
 use crate::report::format::{band_text, sig, stat_text};
@@ -495,10 +496,12 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         }
     }
 
-    if let Some(b) = values("bridges") {
+    if let Some(bytes) = input.upstream_file("bridges", "values.json").ok() {
+        let b = parse_values("bridges", bytes)?;
         bridges_section(&mut md, &b, values("strength").as_ref())?;
     }
-    if let Some(pr) = values("protocol") {
+    if let Some(bytes) = input.upstream_file("protocol", "values.json").ok() {
+        let pr = parse_values("protocol", bytes)?;
         protocol_section(&mut md, &pr, &file, &sim_source, bp["fidelity"] == "paper")?;
     }
     if let Some(sl) = values("settle_length") {
@@ -516,10 +519,12 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         }
     }
     terms_section(&mut md, &input.params["terms"])?;
-    if let Some(r) = values("pond") {
+    if let Some(bytes) = input.upstream_file("pond", "values.json").ok() {
+        let r = parse_values("pond", bytes)?;
         pond_section(&mut md, &r, &pond_source)?;
     }
-    if let Some(r) = values("rubble_pile") {
+    if let Some(bytes) = input.upstream_file("rubble_pile", "values.json").ok() {
+        let r = parse_values("rubble_pile", bytes)?;
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
     if let Some(v) = values("accuracy") {

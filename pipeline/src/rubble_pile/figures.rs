@@ -1,7 +1,8 @@
 //! `fig_rubble_pile`: Fig. 11 and the failure spins beside the Drucker–Prager limits.
 
-use crate::output::{emit, f64s, FiguresConfig};
-use anyhow::{Context, Result};
+use super::values::RubblePileValues;
+use crate::output::{emit, upstream_values, FiguresConfig};
+use anyhow::Result;
 use glam::DVec3;
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::rubble_pile::{BondState, SpinRecord};
@@ -32,7 +33,7 @@ pub fn fig_rubble_pile(input: &StageInput) -> Result<Outputs> {
     let style: P = input.params()?;
     let style = style.figures;
     let recs = super::spin_records(input)?;
-    let v: Value = input.upstream_json("rubble_pile", "values.json")?;
+    let v: RubblePileValues = upstream_values(input, "rubble_pile")?;
     let mut out = Outputs::new();
     let mut dropped = serde_json::Map::new();
     let mut layers = vec![];
@@ -75,41 +76,41 @@ pub fn fig_rubble_pile(input: &StageInput) -> Result<Outputs> {
     // Failure spins against B, with the Drucker–Prager limits.
     let mut layers = vec![];
     let mut y_max = 1.0f64;
-    for (name, label, dashed) in [
+    let dp = &v.drucker_prager;
+    for (curve, label, dashed, full) in [
         (
-            "conservative",
+            &dp.conservative,
             "Drucker–Prager, φ = 90° (the paper's conservative limit)",
             false,
-        ),
-        (
-            "elongate_phi_mu",
-            "Drucker–Prager elongate, φ = atan μ",
-            true,
-        ),
-        (
-            "full_phi_mu",
-            "Drucker–Prager full (Holsapple, measured ellipsoid), φ = atan μ",
-            true,
-        ),
-        (
-            "full_phi_repose",
-            "Drucker–Prager full, φ = the boulders' measured angle of repose",
             false,
         ),
+        (
+            &dp.elongate_phi_mu,
+            "Drucker–Prager elongate, φ = atan μ",
+            true,
+            false,
+        ),
+        (
+            &dp.full_phi_mu,
+            "Drucker–Prager full (Holsapple, measured ellipsoid), φ = atan μ",
+            true,
+            true,
+        ),
+        (
+            &dp.full_phi_repose,
+            "Drucker–Prager full, φ = the boulders' measured angle of repose",
+            false,
+            true,
+        ),
     ] {
-        let pts: Vec<(f64, f64)> = v["drucker_prager"][name]
-            .as_array()
-            .context("Drucker–Prager curve")?
-            .iter()
-            .filter_map(|p| Some((p[0].as_f64()?, p[1].as_f64()?)))
-            .collect();
+        let pts: Vec<(f64, f64)> = curve.clone();
         for p in &pts {
             y_max = y_max.max(p.1.min(10.0));
         }
         layers.push(Layer::Line {
             label: label.into(),
             points: pts,
-            color: if name.starts_with("full_") {
+            color: if full {
                 palette::SLOPE_GUIDE
             } else {
                 palette::REFERENCE
@@ -121,10 +122,16 @@ pub fn fig_rubble_pile(input: &StageInput) -> Result<Outputs> {
     // so one legend entry serves them all (coloured as their spin histories in Fig. 11) and the
     // legend leaves the limits' high-B end in view.
     let mut labelled = false;
-    for row in v["spin"].as_array().context("spin rows")? {
-        let b = row["bond_number"].as_f64().unwrap_or(f64::NAN);
+    for row in &v.spin {
+        let b = row.bond_number;
         let x = if b == 0.0 { CONTROL_AT_B } else { b };
-        let mut ys = f64s(&row["failure_omega_over_omega_sph"]["values"]);
+        let mut ys: Vec<f64> = row
+            .failure_omega_over_omega_sph
+            .values
+            .iter()
+            .copied()
+            .filter(|y| y.is_finite())
+            .collect();
         if ys.is_empty() {
             continue;
         }

@@ -1,17 +1,19 @@
 //! The stage functions of this section (registered in `mod.rs`).
 
+use super::values::*;
 use crate::checkpoint::StageCheckpoints;
-use crate::output::json_output;
-use crate::stats::mean_sd;
+use crate::output::{upstream_values, values_output};
+use crate::stats::Sample;
 use anyhow::{Context, Result};
 use glam::DVec3;
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::rubble_pile::{
-    form, spin_up, Aggregate, AggregateSpec, FormCheckpoint, FormOptions, PhysicalMode,
-    PileContact, PileGravity, ReposeOptions, ReposeSpec, SpinCheckpoint, SpinOptions, SpinRecord,
+    form, spin_up, Aggregate, AggregateSpec, FailureMode, FormCheckpoint, FormOptions,
+    ModeEvidence, PhysicalMode, PileContact, PileGravity, ReposeOptions, ReposeSpec,
+    SpinCheckpoint, SpinOptions, SpinRecord,
 };
 use serde::Deserialize;
-use serde_json::{json, Value};
+use std::collections::BTreeMap;
 
 pub fn aggregate_id(seed: u64) -> String {
     format!("aggregate.s{seed}")
@@ -94,20 +96,20 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         ));
     }
     let mean_radius = a.radius.iter().sum::<f64>() / a.radius.len() as f64;
-    let mut out = json_output(json!({
-        "settled": a.report.settled,
-        "reason": a.report.reason,
-        "time_s": a.report.time_s,
-        "steps": a.report.steps,
-        "dt_s": a.dt_s,
-        "energy_ratio": a.report.energy_ratio,
-        "coordination": a.report.coordination,
-        "n_boulders": a.radius.len(),
-        "mean_boulder_radius_m": mean_radius,
-        "shape": a.shape,
-        "surface_boulder": a.surface,
-        "omega_sph_rad_s": a.omega_sph_rad_s,
-    }));
+    let mut out = values_output(&AggregateValues {
+        settled: a.report.settled,
+        reason: a.report.reason.clone(),
+        time_s: a.report.time_s,
+        steps: a.report.steps,
+        dt_s: a.dt_s,
+        energy_ratio: a.report.energy_ratio,
+        coordination: a.report.coordination,
+        n_boulders: a.radius.len(),
+        mean_boulder_radius_m: mean_radius,
+        shape: a.shape,
+        surface_boulder: a.surface,
+        omega_sph_rad_s: a.omega_sph_rad_s,
+    });
     out.insert("state.json".into(), serde_json::to_vec(&a)?);
     out.insert("aggregate.vtk".into(), vtk(&a.pos, &a.radius, &a.mass));
     Ok(out)
@@ -157,30 +159,30 @@ pub(crate) fn spin_stage(input: &StageInput) -> Result<Outputs> {
         .map(|h| h.ke_rel_end_j / h.rotation_energy_j.max(f64::MIN_POSITIVE))
         .collect();
     let relaxed = rec.holds[..stable].iter().filter(|h| h.relaxed()).count();
-    let mut out = json_output(json!({
-        "bond_number": rec.bond_number,
-        "cohesive_force_n": rec.cohesive_force_n,
-        "reference_weight_n": rec.reference_weight_n,
-        "omega_sph_rad_s": w,
-        "failed": rec.failure.is_some(),
-        "failure": rec.failure.as_ref().map(|f| json!({
-            "mode": f.mode,
-            "criteria": f.criteria,
-            "step": f.step,
-            "t_s": f.t_s,
-            "omega_over_omega_sph": f.target_omega_rad_s / w,
-            "last_stable_omega_over_omega_sph": f.last_stable_omega_rad_s / w,
-            "axis_change_before": f.axis_change_before,
-            "axis_change_at_failure": f.axis_change_at_failure,
-        })),
-        "holds": rec.holds.len(),
-        "stable_holds": stable,
-        "relaxed_holds": relaxed,
-        "max_relaxation_ratio": ratios.iter().cloned().fold(0.0, f64::max),
-        "end_reason": rec.end_reason,
-        "end_time_s": rec.end_time_s,
-        "settled_aggregate": a.report.settled,
-    }));
+    let mut out = values_output(&SpinupValues {
+        bond_number: rec.bond_number,
+        cohesive_force_n: rec.cohesive_force_n,
+        reference_weight_n: rec.reference_weight_n,
+        omega_sph_rad_s: w,
+        failed: rec.failure.is_some(),
+        failure: rec.failure.as_ref().map(|f| SpinFailure {
+            mode: f.mode,
+            criteria: f.criteria.clone(),
+            step: f.step,
+            t_s: f.t_s,
+            omega_over_omega_sph: f.target_omega_rad_s / w,
+            last_stable_omega_over_omega_sph: f.last_stable_omega_rad_s / w,
+            axis_change_before: f.axis_change_before,
+            axis_change_at_failure: f.axis_change_at_failure,
+        }),
+        holds: rec.holds.len(),
+        stable_holds: stable,
+        relaxed_holds: relaxed,
+        max_relaxation_ratio: ratios.iter().cloned().fold(0.0, f64::max),
+        end_reason: rec.end_reason.clone(),
+        end_time_s: rec.end_time_s,
+        settled_aggregate: a.report.settled,
+    });
     out.insert("record.json".into(), serde_json::to_vec(&rec)?);
     out.insert(
         "final.vtk".into(),
@@ -249,18 +251,18 @@ pub(crate) fn repose_stage(input: &StageInput) -> Result<Outputs> {
         .iter()
         .map(|x| p.aggregate.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * x.powi(3))
         .collect();
-    let mut out = json_output(json!({
-        "seed": r.seed,
-        "dt_s": r.dt_s,
-        "n_boulders": r.radius.len(),
-        "n_floor": r.n_floor,
-        "column_radius_m": r.column_radius_m,
-        "column_height_m": r.column_height_m,
-        "column": r.column,
-        "collapse": r.collapse,
-        "settled": r.column.settled && r.collapse.settled,
-        "angle": r.angle,
-    }));
+    let mut out = values_output(&ReposeValues {
+        seed: r.seed,
+        dt_s: r.dt_s,
+        n_boulders: r.radius.len(),
+        n_floor: r.n_floor,
+        column_radius_m: r.column_radius_m,
+        column_height_m: r.column_height_m,
+        column: r.column.clone(),
+        collapse: r.collapse.clone(),
+        settled: r.column.settled && r.collapse.settled,
+        angle: r.angle.clone(),
+    });
     out.insert("deposit.vtk".into(), vtk(&r.pos, &r.radius, &mass));
     Ok(out)
 }
@@ -313,46 +315,38 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
         s_yy_n_per_m: f64,
     }
     let p: P = input.params()?;
-    let aggs: Vec<Value> = p
+    let aggs: Vec<AggregateValues> = p
         .seeds
         .iter()
-        .map(|&s| input.upstream_json(&aggregate_id(s), "values.json"))
+        .map(|&s| upstream_values(input, &aggregate_id(s)))
         .collect::<Result<_>>()?;
-    let col = |ptr: &str| -> Vec<f64> {
-        aggs.iter()
-            .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
-            .collect()
-    };
+    let col = |f: &dyn Fn(&AggregateValues) -> f64| -> Vec<f64> { aggs.iter().map(f).collect() };
     let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    let weights = col("/surface_boulder/weight_n");
-    let radii_b = col("/mean_boulder_radius_m");
+    let weights = col(&|a| a.surface_boulder.weight_n);
+    let radii_b = col(&|a| a.mean_boulder_radius_m);
     let axes: Vec<Vec<f64>> = (0..3)
-        .map(|k| col(&format!("/shape/ellipsoid_axes_m/{k}")))
+        .map(|k| col(&|a| a.shape.ellipsoid_axes_m[k]))
         .collect();
-    let density = col("/shape/bulk_density_kg_m3");
-    let diameters: Vec<f64> = col("/shape/bulk_radius_m")
-        .iter()
-        .map(|r| 2.0 * r)
-        .collect();
-    let aggregates = json!({
-        "n": aggs.len(),
-        "n_boulders": aggs.first().map(|v| v["n_boulders"].clone()),
-        "all_settled": aggs.iter().all(|v| v["settled"] == json!(true)),
-        "bulk_radius_m": mean_sd(&col("/shape/bulk_radius_m")),
-        "bulk_diameter_m": mean_sd(&diameters),
-        "packing_fraction": mean_sd(&col("/shape/packing_fraction")),
-        "bulk_density_kg_m3": mean_sd(&density),
-        "axes_m": axes.iter().map(|a| mean_sd(a)).collect::<Vec<_>>(),
-        "principal_moments_kg_m2": (0..3)
-            .map(|k| mean_sd(&col(&format!("/shape/principal_moments_kg_m2/{k}"))))
-            .collect::<Vec<_>>(),
-        "reference_weight_n": mean_sd(&weights),
-        "reference_distance_m": mean_sd(&col("/surface_boulder/distance_m")),
-        "mean_boulder_radius_m": mean_sd(&radii_b),
-        "omega_sph_rad_s": mean_sd(&col("/omega_sph_rad_s")),
-        "formation_time_s": mean_sd(&col("/time_s")),
-        "coordination": mean_sd(&col("/coordination")),
-    });
+    let density = col(&|a| a.shape.bulk_density_kg_m3);
+    let aggregates = AggregatesSummary {
+        n: aggs.len(),
+        n_boulders: aggs.first().map(|a| a.n_boulders),
+        all_settled: aggs.iter().all(|a| a.settled),
+        bulk_radius_m: Sample::of(&col(&|a| a.shape.bulk_radius_m)),
+        bulk_diameter_m: Sample::of(&col(&|a| 2.0 * a.shape.bulk_radius_m)),
+        packing_fraction: Sample::of(&col(&|a| a.shape.packing_fraction)),
+        bulk_density_kg_m3: Sample::of(&density),
+        axes_m: axes.iter().map(|a| Sample::of(a)).collect(),
+        principal_moments_kg_m2: (0..3)
+            .map(|k| Sample::of(&col(&|a| a.shape.principal_moments_kg_m2[k])))
+            .collect(),
+        reference_weight_n: Sample::of(&weights),
+        reference_distance_m: Sample::of(&col(&|a| a.surface_boulder.distance_m)),
+        mean_boulder_radius_m: Sample::of(&radii_b),
+        omega_sph_rad_s: Sample::of(&col(&|a| a.omega_sph_rad_s)),
+        formation_time_s: Sample::of(&col(&|a| a.time_s)),
+        coordination: Sample::of(&col(&|a| a.coordination)),
+    };
 
     // Table 1 from the simulated body: F_c = B × W for each body, r̄_p through Eq.
     // net-cohesion with its mean boulder radius, once with the printed s_yy and once with the
@@ -360,11 +354,9 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     let ours = input
         .upstream
         .get("bridges")
-        .and_then(|_| input.upstream_json::<Value>("bridges", "values.json").ok())
-        .and_then(|v| {
-            v.pointer("/layer_pool/s_yy_direct_n_per_m/mean")
-                .and_then(Value::as_f64)
-        });
+        .map(|_| upstream_values::<crate::bridges::values::BridgesValues>(input, "bridges"))
+        .transpose()?
+        .and_then(|v| v.layer_pool.s_yy_direct_n_per_m.mean());
     let rp = |s_yy: f64, w: f64, r: f64, b: f64| -> Result<f64> {
         Ok(rubble_analytic::strength::effective_area_m2(r, r)? * s_yy / (b * w))
     };
@@ -383,24 +375,30 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
                 .filter_map(|(w, r)| rp(s, *w, *r, b).ok().map(|x| x * 1e3))
                 .collect()
         });
-        rows.push(json!({
-            "bond_number": b,
-            "cohesive_force_n": mean_sd(&fc),
-            "mean_grain_radius_mm_printed_s_yy": mean_sd(&printed),
-            "mean_grain_radius_mm_our_s_yy": with_ours.map(|v| mean_sd(&v)),
-            "paper_cohesive_force_n": b * p.table1_boulder_weight_n,
-            "paper_mean_grain_radius_mm": rp(p.s_yy_n_per_m, p.table1_boulder_weight_n,
-                                              p.table1_boulder_radius_m, b)? * 1e3,
-        }));
+        rows.push(SimulatedTable1Row {
+            bond_number: b,
+            cohesive_force_n: Sample::of(&fc),
+            mean_grain_radius_mm_printed_s_yy: Sample::of(&printed),
+            mean_grain_radius_mm_our_s_yy: with_ours.map(|v| Sample::of(&v)),
+            paper_cohesive_force_n: b * p.table1_boulder_weight_n,
+            paper_mean_grain_radius_mm: rp(
+                p.s_yy_n_per_m,
+                p.table1_boulder_weight_n,
+                p.table1_boulder_radius_m,
+                b,
+            )? * 1e3,
+        });
     }
-    let table1 = json!({
-        "rows": rows,
-        "s_yy_printed_n_per_m": p.s_yy_n_per_m,
-        "s_yy_ours_n_per_m": ours,
-        "printed_implies": {"boulder_weight_n": p.table1_boulder_weight_n,
-                            "boulder_radius_m": p.table1_boulder_radius_m},
-        "simulated_over_printed_weight": mean(&weights) / p.table1_boulder_weight_n,
-    });
+    let table1 = SimulatedTable1 {
+        rows,
+        s_yy_printed_n_per_m: p.s_yy_n_per_m,
+        s_yy_ours_n_per_m: ours,
+        printed_implies: PrintedBoulder {
+            boulder_weight_n: p.table1_boulder_weight_n,
+            boulder_radius_m: p.table1_boulder_radius_m,
+        },
+        simulated_over_printed_weight: mean(&weights) / p.table1_boulder_weight_n,
+    };
 
     // Failure spins and modes per B, the Drucker–Prager limits of the measured mean body beside
     // them (σ_Y = F_c / A_eff, the paper's Eq. net-cohesion with A_eff = π R² for equal
@@ -415,15 +413,12 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     let phi_mu = p.mu.atan().to_degrees();
     // The bulk friction angle: each column's mean flank angle over its sectors, then the mean
     // over the columns (their spread is the seeds').
-    let reposes: Vec<Value> = p
+    let reposes: Vec<ReposeValues> = p
         .seeds
         .iter()
-        .map(|&s| input.upstream_json(&repose_id(s), "values.json"))
+        .map(|&s| upstream_values(input, &repose_id(s)))
         .collect::<Result<_>>()?;
-    let repose_angles: Vec<f64> = reposes
-        .iter()
-        .filter_map(|v| v.pointer("/angle/mean_deg").and_then(Value::as_f64))
-        .collect();
+    let repose_angles: Vec<f64> = reposes.iter().map(|r| r.angle.mean_deg).collect();
     let phi_repose = mean(&repose_angles);
     if repose_angles.is_empty() {
         anyhow::bail!("no repose column measured a flank angle; the Drucker–Prager limit at the measured friction angle needs one");
@@ -456,23 +451,13 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     type Fails = (f64, Vec<f64>, Vec<PhysicalMode>);
     let mut fails: Vec<Fails> = vec![];
     for &b in &p.bond_numbers {
-        let runs: Vec<Value> = p
+        let runs: Vec<SpinupValues> = p
             .seeds
             .iter()
-            .map(|&s| input.upstream_json(&spinup_id(b, s), "values.json"))
+            .map(|&s| upstream_values(input, &spinup_id(b, s)))
             .collect::<Result<_>>()?;
-        let spins: Vec<f64> = runs
-            .iter()
-            .filter_map(|v| {
-                v.pointer("/failure/omega_over_omega_sph")
-                    .and_then(Value::as_f64)
-            })
-            .collect();
-        let modes: Vec<String> = runs
-            .iter()
-            .filter_map(|v| v.pointer("/failure/mode").and_then(Value::as_str))
-            .map(String::from)
-            .collect();
+        let failures: Vec<&SpinFailure> = runs.iter().filter_map(|r| r.failure.as_ref()).collect();
+        let spins: Vec<f64> = failures.iter().map(|f| f.omega_over_omega_sph).collect();
         // Every stable hold's KE_rel / E_rot over the seeds, read off the spin-ups' records (the
         // spin-up stage keeps only the largest): how far from relaxed the holds end. And how each
         // failed, from its bond network.
@@ -491,7 +476,10 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
                     .map(|h| h.ke_rel_end_j / h.rotation_energy_j.max(f64::MIN_POSITIVE)),
             );
             if let Some(e) = rubble_experiments::rubble_pile::classify(&rec, &p.failure_mode) {
-                evidence.push(json!({"seed": s, "evidence": e}));
+                evidence.push(SeedEvidence {
+                    seed: s,
+                    evidence: e,
+                });
             }
         }
         hold_ratios.sort_by(f64::total_cmp);
@@ -500,81 +488,89 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
             n if n % 2 == 1 => hold_ratios[n / 2],
             n => 0.5 * (hold_ratios[n / 2 - 1] + hold_ratios[n / 2]),
         };
-        let pick = |ptr: &str| -> Vec<f64> {
-            runs.iter()
-                .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
-                .collect()
-        };
-        let count = |m: &str| modes.iter().filter(|x| x.as_str() == m).count();
-        let physical: Vec<PhysicalMode> = evidence
-            .iter()
-            .filter_map(|e| serde_json::from_value(e["evidence"]["mode"].clone()).ok())
-            .collect();
-        let physical_count = |m: PhysicalMode| physical.iter().filter(|x| **x == m).count();
-        let ev = |key: &str| -> Value {
-            mean_sd(
-                &evidence
+        let of_failures = |f: &dyn Fn(&SpinFailure) -> f64| -> Sample {
+            Sample::of(
+                &failures
                     .iter()
-                    .filter_map(|e| e["evidence"][key].as_f64())
+                    .map(|x| f(x))
+                    .filter(|x| x.is_finite())
                     .collect::<Vec<_>>(),
             )
         };
-        per_b.push(json!({
-            "bond_number": b,
-            "cohesive_force_n": mean_sd(&pick("/cohesive_force_n")),
-            "failed": runs.iter().filter(|v| v["failed"] == json!(true)).count(),
-            "runs": runs.len(),
-            "failure_omega_over_omega_sph": mean_sd(&spins),
-            "last_stable_omega_over_omega_sph": mean_sd(&pick("/failure/last_stable_omega_over_omega_sph")),
-            "axis_change_before": mean_sd(&pick("/failure/axis_change_before")),
-            "axis_change_at_failure": mean_sd(&pick("/failure/axis_change_at_failure")),
-            "criteria_modes": {"reshaping": count("reshaping"), "mass_shedding": count("mass_shedding"),
-                      "tensile_fission": count("tensile_fission")},
-            "modes": {"surface_shedding": physical_count(PhysicalMode::SurfaceShedding),
-                      "internal_deformation": physical_count(PhysicalMode::InternalDeformation),
-                      "tensile_fracture": physical_count(PhysicalMode::TensileFracture)},
-            "failure_evidence": evidence,
-            "broken_bonds": ev("broken"),
-            "broken_tension_share": ev("tension_share"),
-            "broken_surface_share": ev("surface_share"),
-            "broken_equatorial_share": ev("equatorial_share"),
-            "broken_median_depth_over_diameter": ev("median_depth_over_diameter"),
-            "weakest_plane_intact": ev("weakest_plane_intact"),
-            "weakest_plane_least": ev("weakest_plane_least"),
-            "shed_mass_fraction": ev("shed_mass_fraction"),
-            "second_piece_fraction": ev("second_piece_fraction"),
-            "tensile_volume_fraction": ev("tensile_volume_fraction"),
-
-            "relaxed_holds": pick("/relaxed_holds").iter().sum::<f64>(),
-            "stable_holds": pick("/stable_holds").iter().sum::<f64>(),
-            "max_relaxation_ratio": pick("/max_relaxation_ratio").iter().cloned().fold(0.0, f64::max),
-            "min_relaxation_ratio": hold_ratios.first(),
-            "median_relaxation_ratio": (!hold_ratios.is_empty()).then_some(median_ratio),
-            "dp_conservative_omega_over_omega_sph": dp(b, FailureModel::Conservative, 90.0)?,
-            "dp_elongate_phi_mu_omega_over_omega_sph": dp(b, FailureModel::Elongate, phi_mu)?,
-            "dp_full_phi_mu_omega_over_omega_sph": dp_full(b, phi_mu)?,
-            "dp_full_phi_repose_omega_over_omega_sph": dp_full(b, phi_repose)?,
-            "gap_to_full_dp_repose_kicks": dp_full(b, phi_repose)?.and_then(|w| {
-                median(&spins).map(|m| (m - w) / p.step_over_omega_sph)
-            }),
-            // How far below (negative) or above the full limit the median body failed, in kicks:
-            // within one kick the limit is met to the resolution of the spin-up.
-            "gap_to_full_dp_kicks": dp_full(b, phi_mu)?.and_then(|w| {
-                median(&spins).map(|m| (m - w) / p.step_over_omega_sph)
-            }),
-        }));
+        let count = |m: FailureMode| failures.iter().filter(|f| f.mode == m).count();
+        let physical: Vec<PhysicalMode> = evidence.iter().map(|e| e.evidence.mode).collect();
+        let physical_count = |m: PhysicalMode| physical.iter().filter(|x| **x == m).count();
+        // Over the seeds whose value is defined (a median of no broken bonds is not).
+        let ev = |f: &dyn Fn(&ModeEvidence) -> f64| -> Sample {
+            Sample::of(
+                &evidence
+                    .iter()
+                    .map(|e| f(&e.evidence))
+                    .filter(|x| x.is_finite())
+                    .collect::<Vec<_>>(),
+            )
+        };
+        // How far below (negative) or above a full limit the median body failed, in kicks:
+        // within one kick the limit is met to the resolution of the spin-up.
+        let gap = |limit: Option<f64>| {
+            limit.and_then(|w| median(&spins).map(|m| (m - w) / p.step_over_omega_sph))
+        };
+        per_b.push(SpinByBond {
+            bond_number: b,
+            cohesive_force_n: Sample::of(
+                &runs.iter().map(|r| r.cohesive_force_n).collect::<Vec<_>>(),
+            ),
+            failed: runs.iter().filter(|r| r.failed).count(),
+            runs: runs.len(),
+            failure_omega_over_omega_sph: Sample::of(&spins),
+            last_stable_omega_over_omega_sph: of_failures(&|f| f.last_stable_omega_over_omega_sph),
+            axis_change_before: of_failures(&|f| f.axis_change_before),
+            axis_change_at_failure: of_failures(&|f| f.axis_change_at_failure),
+            criteria_modes: CriteriaCounts {
+                reshaping: count(FailureMode::Reshaping),
+                mass_shedding: count(FailureMode::MassShedding),
+                tensile_fission: count(FailureMode::TensileFission),
+            },
+            modes: PhysicalCounts {
+                surface_shedding: physical_count(PhysicalMode::SurfaceShedding),
+                internal_deformation: physical_count(PhysicalMode::InternalDeformation),
+                tensile_fracture: physical_count(PhysicalMode::TensileFracture),
+            },
+            broken_bonds: ev(&|e| f64::from(e.broken)),
+            broken_tension_share: ev(&|e| e.tension_share),
+            broken_surface_share: ev(&|e| e.surface_share),
+            broken_equatorial_share: ev(&|e| e.equatorial_share),
+            broken_median_depth_over_diameter: ev(&|e| e.median_depth_over_diameter),
+            weakest_plane_intact: ev(&|e| e.weakest_plane_intact),
+            weakest_plane_least: ev(&|e| e.weakest_plane_least),
+            shed_mass_fraction: ev(&|e| e.shed_mass_fraction),
+            second_piece_fraction: ev(&|e| e.second_piece_fraction),
+            tensile_volume_fraction: ev(&|e| e.tensile_volume_fraction),
+            failure_evidence: evidence,
+            relaxed_holds: runs.iter().map(|r| r.relaxed_holds as f64).sum(),
+            stable_holds: runs.iter().map(|r| r.stable_holds as f64).sum(),
+            max_relaxation_ratio: runs
+                .iter()
+                .map(|r| r.max_relaxation_ratio)
+                .fold(0.0, f64::max),
+            min_relaxation_ratio: hold_ratios.first().copied(),
+            median_relaxation_ratio: (!hold_ratios.is_empty()).then_some(median_ratio),
+            dp_conservative_omega_over_omega_sph: dp(b, FailureModel::Conservative, 90.0)?,
+            dp_elongate_phi_mu_omega_over_omega_sph: dp(b, FailureModel::Elongate, phi_mu)?,
+            dp_full_phi_mu_omega_over_omega_sph: dp_full(b, phi_mu)?,
+            dp_full_phi_repose_omega_over_omega_sph: dp_full(b, phi_repose)?,
+            gap_to_full_dp_repose_kicks: gap(dp_full(b, phi_repose)?),
+            gap_to_full_dp_kicks: gap(dp_full(b, phi_mu)?),
+        });
         fails.push((b, spins, physical));
     }
     // The paper's claims, tested: only B ≥ 10 differs from the control; those fail in tension
     // without reshaping, at higher spins as B grows.
     let control = fails.iter().find(|f| f.0 == 0.0).map(|f| f.1.clone());
     let claims = control.map(|c| {
-        let mut differs_by_b = serde_json::Map::new();
+        let mut differs_by_b = BTreeMap::new();
         for (b, spins, ..) in fails.iter().filter(|f| f.0 > 0.0) {
-            differs_by_b.insert(
-                b.to_string(),
-                json!(differs(spins, &c, p.step_over_omega_sph)),
-            );
+            differs_by_b.insert(b.to_string(), differs(spins, &c, p.step_over_omega_sph));
         }
         let strong: Vec<&Fails> = fails.iter().filter(|f| f.0 >= 10.0).collect();
         let weak: Vec<&Fails> = fails.iter().filter(|f| f.0 > 0.0 && f.0 < 10.0).collect();
@@ -584,14 +580,16 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
             .filter(|f| f.0 > 0.0)
             .all(|f| differs(&f.1, &c, p.step_over_omega_sph) == Some(f.0 >= 10.0));
         let strong_means: Vec<f64> = strong.iter().map(|f| mean(&f.1)).collect();
-        json!({
-            "differs_from_control": differs_by_b,
-            "only_b_ge_10_differs": only_strong_differ,
-            "b_ge_10_all_tensile": !strong.is_empty()
-                && strong.iter().all(|f| !f.2.is_empty() && f.2.iter().all(tensile)),
-            "b_lt_10_none_tensile": weak.iter().all(|f| f.2.iter().all(|m| !tensile(m))),
-            "b_ge_10_increasing": strong_means.windows(2).all(|w| w[1] > w[0]),
-        })
+        Claims {
+            differs_from_control: differs_by_b,
+            only_b_ge_10_differs: only_strong_differ,
+            b_ge_10_all_tensile: !strong.is_empty()
+                && strong
+                    .iter()
+                    .all(|f| !f.2.is_empty() && f.2.iter().all(tensile)),
+            b_lt_10_none_tensile: weak.iter().all(|f| f.2.iter().all(|m| !tensile(m))),
+            b_ge_10_increasing: strong_means.windows(2).all(|w| w[1] > w[0]),
+        }
     });
     // Drucker–Prager curves over B for the figure.
     let grid: Vec<f64> = (0..=60)
@@ -609,33 +607,39 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
         }
         Ok(pts)
     };
-    let out = json_output(json!({
-        "aggregates": aggregates,
-        "table1": table1,
-        "spin": per_b,
-        "failure_mode_rules": p.failure_mode,
-        "claims": claims,
-        "drucker_prager": {
-            "sigma_y_pa_per_bond_number": mean(&weights) / a_eff,
-            "effective_area_m2": a_eff,
-            "body_axes_m": ax,
-            "bulk_density_kg_m3": rho,
-            "omega_alpha_over_omega_sph": w_alpha_sq.sqrt() / w_sph,
-            "phi_mu_deg": phi_mu,
-            "conservative": curve(FailureModel::Conservative, 90.0)?,
-            "elongate_phi_mu": curve(FailureModel::Elongate, phi_mu)?,
-            "full_phi_mu": full_curve(phi_mu)?,
-            "full_cohesionless_phi_mu_omega_over_omega_sph": dp_full(0.0, phi_mu)?,
-            "phi_repose_deg": mean_sd(&repose_angles),
-            "repose_columns": reposes.iter().map(|v| json!({
-                "seed": v["seed"], "settled": v["settled"], "angle": v["angle"],
-                "n_boulders": v["n_boulders"], "column_height_m": v["column_height_m"],
-                "column_radius_m": v["column_radius_m"]})).collect::<Vec<_>>(),
-            "full_phi_repose": full_curve(phi_repose)?,
-            "full_cohesionless_phi_repose_omega_over_omega_sph": dp_full(0.0, phi_repose)?,
+    Ok(values_output(&RubblePileValues {
+        aggregates,
+        table1,
+        spin: per_b,
+        failure_mode_rules: p.failure_mode,
+        claims,
+        drucker_prager: DruckerPragerLimits {
+            sigma_y_pa_per_bond_number: mean(&weights) / a_eff,
+            effective_area_m2: a_eff,
+            body_axes_m: ax,
+            bulk_density_kg_m3: rho,
+            omega_alpha_over_omega_sph: w_alpha_sq.sqrt() / w_sph,
+            phi_mu_deg: phi_mu,
+            conservative: curve(FailureModel::Conservative, 90.0)?,
+            elongate_phi_mu: curve(FailureModel::Elongate, phi_mu)?,
+            full_phi_mu: full_curve(phi_mu)?,
+            full_cohesionless_phi_mu_omega_over_omega_sph: dp_full(0.0, phi_mu)?,
+            phi_repose_deg: Sample::of(&repose_angles),
+            repose_columns: reposes
+                .iter()
+                .map(|r| ReposeColumn {
+                    seed: r.seed,
+                    settled: r.settled,
+                    angle: r.angle.clone(),
+                    n_boulders: r.n_boulders,
+                    column_height_m: r.column_height_m,
+                    column_radius_m: r.column_radius_m,
+                })
+                .collect(),
+            full_phi_repose: full_curve(phi_repose)?,
+            full_cohesionless_phi_repose_omega_over_omega_sph: dp_full(0.0, phi_repose)?,
         },
-    }));
-    Ok(out)
+    }))
 }
 
 /// The records of the figure's spin-ups (first seed), in Bond-number order.

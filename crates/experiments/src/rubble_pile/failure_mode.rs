@@ -94,19 +94,28 @@ pub struct ModeEvidence {
     /// Bonds that broke in the window, and the shares of them that broke in tension, lay within
     /// the surface layer, and lay within 30° of the equator.
     pub broken: u32,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub tension_share: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub surface_share: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub equatorial_share: f64,
     /// Median depth of the broken bonds under the surface, in mean boulder diameters.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub median_depth_over_diameter: f64,
     /// The weakest plane's relative bond density intact (first hold) and its least in the window.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub weakest_plane_intact: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub weakest_plane_least: f64,
     pub cracked: bool,
     /// Mass that left the largest piece, and the second piece, by the window's end.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub shed_mass_fraction: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub second_piece_fraction: f64,
     /// Largest fraction of the volume whose mean stress was tensile, over the window.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub tensile_volume_fraction: f64,
 }
 

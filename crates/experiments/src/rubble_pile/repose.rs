@@ -140,11 +140,15 @@ pub struct HeapAngle {
     /// Angle of each sector whose flank had at least three bins \[deg\].
     pub sector_angles_deg: Vec<f64>,
     /// Mean and sample standard deviation over those sectors \[deg\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub mean_deg: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub sd_deg: f64,
     /// Highest surface point above the ground \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub height_m: f64,
     /// Largest distance from the axis at which a free boulder lies \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub runout_m: f64,
 }
 
