@@ -285,8 +285,9 @@ pub fn fig_beyond(input: &StageInput) -> Result<Outputs> {
     }
     let style: F = input.params()?;
     let v: Value = input.upstream_json("beyond", "values.json")?;
-    let fail: Value = input.upstream_json("failure", "values.json")?;
-    let mut layers = crate::population::strength_lines(&fail["spin_limits"], None);
+    let fail: crate::table1_failure::FailureValues =
+        crate::output::upstream_values(input, "failure")?;
+    let mut layers = crate::population::strength_lines(&fail.spin_limits, None);
     for (k, b) in v["bodies"].as_array().into_iter().flatten().enumerate() {
         let p_h = b["period_h"].as_f64().unwrap_or(f64::NAN);
         let rate = spin::period_h_to_rev_per_day(p_h);

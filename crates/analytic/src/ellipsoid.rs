@@ -84,7 +84,7 @@ pub struct Ellipsoid {
 }
 
 /// ω_α², ω_β², ω_γ² (s⁻²) of an ellipsoid of given density.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct GravityCoefficients {
     /// ω_α² (s⁻²): spin at which gravity balances centrifugal acceleration along α.
     pub omega_alpha_sq: f64,

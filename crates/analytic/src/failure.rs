@@ -304,7 +304,7 @@ pub const SPIN_CURVE_MIN_DIAMETER_M: f64 = 1.0;
 pub const SPIN_CURVE_MAX_DIAMETER_M: f64 = 1e5;
 
 /// A sampled spin-limit curve P(D).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct SpinLimitCurve {
     /// Strength (Pa).
     pub strength_pa: f64,
