@@ -1,11 +1,10 @@
 //! The report's protocol-study section.
 
-use super::values::ProtocolValues;
+use super::values::{ProtocolValues, SettleLengthValues};
 use crate::bridges::report::paper_cone_projection;
 use crate::report::expected::{compare, ExpectedFile};
-use crate::report::format::{json_num, json_text, ms, sample_text, sig, stat_text};
+use crate::report::format::{json_num, json_text, sample_text, sig, stat_text};
 use anyhow::Result;
-use serde_json::Value;
 use std::fmt::Write;
 
 /// The protocol matrix: one row per reading of the paper's unstated set-up, each §4
@@ -196,51 +195,40 @@ pub(crate) fn protocol_section(
 
 /// The settle-length reading: radius and centre packing when the E_r criterion ended the base
 /// settle, and when the continued settle found the geometry still, per layer count.
-pub(crate) fn settle_length_section(md: &mut String, v: &Value) -> Result<()> {
-    let g = &v["geometry"];
+pub(crate) fn settle_length_section(md: &mut String, v: &SettleLengthValues) -> Result<()> {
+    let g = &v.geometry;
     writeln!(
         md,
         "### How long the bridges settle
 "
     )?;
     writeln!(md, "The paper ends its settles at E_r < 1e-6. Here each base settle of the layer series is continued on its own clock, with the same damping and criterion, until the bridge has also stopped changing shape: measured every {} s, the mid-plane radius and the centre packing each span at most their seed spread ({} m and {}) over the last {} % of the settle. A run that never meets it within its guard says so.\n",
-        g["every_s"], g["radius_tol_m"], g["packing_tol"],
-        g["window_fraction"].as_f64().unwrap_or(f64::NAN) * 100.0)?;
+        json_num(g.every_s), json_num(g.radius_tol_m), json_num(g.packing_tol),
+        g.window_fraction * 100.0)?;
     writeln!(md, "| system | base settle ends [s] | radius then [m] | centre packing then | still at [s] | radius [m] | centre packing | every seed still |\n|---|---|---|---|---|---|---|---|")?;
-    for s in v["systems"].as_array().into_iter().flatten() {
+    for s in &v.systems {
         writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
-            s["system"].as_str().unwrap_or("?"),
-            ms(&s["base_time_s"]),
-            ms(&s["radius_at_base_end_m"]),
-            ms(&s["packing_at_base_end"]),
-            ms(&s["time_s"]),
-            ms(&s["radius_m"]),
-            ms(&s["centre_packing_fraction"]),
-            if s["all_still"] == serde_json::json!(true) {
-                "yes"
-            } else {
-                "**no**"
-            },
+            s.system,
+            sample_text(&s.base_time_s, 1.0),
+            sample_text(&s.radius_at_base_end_m, 1.0),
+            sample_text(&s.packing_at_base_end, 1.0),
+            sample_text(&s.time_s, 1.0),
+            sample_text(&s.radius_m, 1.0),
+            sample_text(&s.centre_packing_fraction, 1.0),
+            if s.all_still { "yes" } else { "**no**" },
         )?;
     }
     writeln!(md)?;
     // Each bridge's shape as it is at rest, in words.
-    for s in v["systems"].as_array().into_iter().flatten() {
-        let r = s["radius_m"]["mean"].as_f64().unwrap_or(f64::NAN);
-        let half = s["cell_half_width_m"].as_f64().unwrap_or(f64::NAN);
-        let early: Vec<f64> = s["runs"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|run| {
-                run["series"]
-                    .as_array()?
-                    .iter()
-                    .filter_map(|x| x[1].as_f64())
-                    .find(|x| x.is_finite())
-            })
+    for s in &v.systems {
+        let r = s.radius_m.mean().unwrap_or(f64::NAN);
+        let half = s.cell_half_width_m;
+        let early: Vec<f64> = s
+            .runs
+            .iter()
+            .filter_map(|run| run.series.iter().find_map(|x| x[1]))
             .collect();
         let early_mean = early.iter().sum::<f64>() / early.len().max(1) as f64;
         let shape = if r > 0.8 * half {
@@ -253,11 +241,11 @@ pub(crate) fn settle_length_section(md: &mut String, v: &Value) -> Result<()> {
         writeln!(
             md,
             "- {}: at rest, {shape}: mid-plane radius {:.3} m of the cell's {:.2} m half-width ({:.0} %), centre packing {:.3}; the radius at the first snapshot where an edge was found was {:.3} m.",
-            s["system"].as_str().unwrap_or("?"),
+            s.system,
             r,
             half,
             100.0 * r / half,
-            s["centre_packing_fraction"]["mean"].as_f64().unwrap_or(f64::NAN),
+            s.centre_packing_fraction.mean().unwrap_or(f64::NAN),
             early_mean
         )?;
     }

@@ -3,12 +3,13 @@
 //! which gathers the radius and the centre packing against settle time for every layer count
 //! and draws them (`fig_settle_length`).
 
+use super::values::{LongerValues, SettleLengthRun, SettleLengthSystem, SettleLengthValues};
 use crate::bridges::runs::Run;
 use crate::bridges::stages::SETTLE_CHECKPOINT;
 use crate::checkpoint::StageCheckpoints;
 use crate::config::Config;
-use crate::output::json_output;
-use crate::stats::mean_sd;
+use crate::output::{upstream_values, values_output};
+use crate::stats::Sample;
 use anyhow::{bail, Context, Result};
 use rubble_dag::{Outputs, Stage, StageInput};
 use rubble_experiments::bridge::analysis::{bridge_profile, ProfileSpec};
@@ -16,7 +17,7 @@ use rubble_experiments::bridge::{
     GeometryCriterion, SettleCheckpoint, SettleOptions, SettledState,
 };
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::json;
 
 const VERSION: u32 = 1;
 /// v2: the periodic cell's half-width beside the radius.
@@ -142,15 +143,15 @@ fn longer_stage(input: &StageInput) -> Result<Outputs> {
         ));
     }
     let r = &state.report;
-    Ok(json_output(json!({
-        "settled": r.settled,
-        "reason": r.reason,
-        "base_time_s": base.report.time_s,
-        "time_s": r.time_s,
-        "energy_ratio": r.energy_ratio,
-        "coordination": r.coordination,
-        "geometry": r.geometry,
-    })))
+    Ok(values_output(&LongerValues {
+        settled: r.settled,
+        reason: r.reason.clone(),
+        base_time_s: base.report.time_s,
+        time_s: r.time_s,
+        energy_ratio: r.energy_ratio,
+        coordination: r.coordination,
+        geometry: r.geometry.clone(),
+    }))
 }
 
 /// (t, radius, centre packing) of a set of positions of `state`'s bodies.
@@ -190,7 +191,7 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
             let base = SettledState::from_json(std::str::from_utf8(
                 input.upstream_file(&base_id, "state.json")?,
             )?)?;
-            let longer: Value = input.upstream_json(&longer_id(&run), "values.json")?;
+            let longer: LongerValues = upstream_values(input, &longer_id(&run))?;
             cell_half_width_m = 0.5 * base.system.box_m[0].min(base.system.box_m[1]);
             // The base's own snapshots (Fig. 3's times), its end, then the continuation.
             let mut series: Vec<(f64, f64, f64)> = base
@@ -199,9 +200,8 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
                 .map(|s| measure(&base, s.t_s, &s.pos))
                 .collect();
             series.push(measure(&base, base.report.time_s, &base.pos));
-            for g in longer["geometry"].as_array().into_iter().flatten() {
-                let f = |k: &str| g[k].as_f64().unwrap_or(f64::NAN);
-                series.push((f("t_s"), f("radius_m"), f("centre_packing_fraction")));
+            for g in &longer.geometry {
+                series.push((g.t_s, g.radius_m, g.centre_packing_fraction));
             }
             let end = *series.last().context("a settle with no geometry")?;
             let at_base = series[base.snapshots.len()];
@@ -210,34 +210,50 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
                 k,
                 series.iter().map(|s| (s.0, s.1)).collect(),
             ));
-            runs.push(json!({
-                "seed": seed,
-                "settled": longer["settled"],
-                "reason": longer["reason"],
-                "base_time_s": base.report.time_s,
-                "time_s": longer["time_s"],
-                "radius_at_base_end_m": at_base.1,
-                "packing_at_base_end": at_base.2,
-                "radius_m": end.1,
-                "centre_packing_fraction": end.2,
-                "series": series,
-            }));
+            let defined = |x: f64| x.is_finite().then_some(x);
+            runs.push(SettleLengthRun {
+                seed,
+                settled: longer.settled,
+                reason: longer.reason.clone(),
+                base_time_s: base.report.time_s,
+                time_s: longer.time_s,
+                radius_at_base_end_m: at_base.1,
+                packing_at_base_end: at_base.2,
+                radius_m: end.1,
+                centre_packing_fraction: end.2,
+                series: series
+                    .iter()
+                    .map(|s| [defined(s.0), defined(s.1), defined(s.2)])
+                    .collect(),
+            });
         }
-        let col = |key: &str| -> Vec<f64> { runs.iter().filter_map(|r| r[key].as_f64()).collect() };
-        systems.push(json!({
-            "system": system,
-            "cell_half_width_m": cell_half_width_m,
-            "all_still": runs.iter().all(|r| r["settled"] == json!(true)),
-            "base_time_s": mean_sd(&col("base_time_s")),
-            "time_s": mean_sd(&col("time_s")),
-            "radius_at_base_end_m": mean_sd(&col("radius_at_base_end_m")),
-            "radius_m": mean_sd(&col("radius_m")),
-            "packing_at_base_end": mean_sd(&col("packing_at_base_end")),
-            "centre_packing_fraction": mean_sd(&col("centre_packing_fraction")),
-            "runs": runs,
-        }));
+        // Over the seeds whose value is defined (JSON null, as the runs write NaN, is not).
+        let col = |f: fn(&SettleLengthRun) -> f64| -> Sample {
+            Sample::of(
+                &runs
+                    .iter()
+                    .map(f)
+                    .filter(|x| x.is_finite())
+                    .collect::<Vec<_>>(),
+            )
+        };
+        systems.push(SettleLengthSystem {
+            system: system.clone(),
+            cell_half_width_m,
+            all_still: runs.iter().all(|r| r.settled),
+            base_time_s: col(|r| r.base_time_s),
+            time_s: col(|r| r.time_s),
+            radius_at_base_end_m: col(|r| r.radius_at_base_end_m),
+            radius_m: col(|r| r.radius_m),
+            packing_at_base_end: col(|r| r.packing_at_base_end),
+            centre_packing_fraction: col(|r| r.centre_packing_fraction),
+            runs,
+        });
     }
-    let mut out = json_output(json!({"geometry": p.geometry, "systems": systems}));
+    let mut out = values_output(&SettleLengthValues {
+        geometry: p.geometry,
+        systems,
+    });
     use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
     let (mut t_max, mut r_max) = (1.0f64, 0.1f64);
     for (_, _, pts) in &curves {

@@ -25,11 +25,6 @@ pub(crate) fn stat_text(mean: Option<f64>, sd: Option<f64>, n: Option<u64>) -> S
     }
 }
 
-/// [`stat_text`] of a bridges-stage statistic `{n, mean, sd}`.
-pub(crate) fn ms(v: &Value) -> String {
-    stat_text(v["mean"].as_f64(), v["sd"].as_f64(), v["n"].as_u64())
-}
-
 /// An interval `[low, high]` as the table prints it: `low – high`, `≥ low` or `≤ high` where one
 /// side is open, the bare value where it is a point.
 pub(crate) fn band_text(band: [f64; 2]) -> String {

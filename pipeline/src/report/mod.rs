@@ -360,7 +360,8 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         let pr = parse_values("protocol", bytes)?;
         protocol_section(&mut md, &pr, &file, &sim_source, bp["fidelity"] == "paper")?;
     }
-    if let Some(sl) = values("settle_length") {
+    if let Some(bytes) = input.upstream_file("settle_length", "values.json").ok() {
+        let sl = parse_values("settle_length", bytes)?;
         crate::protocol::report::settle_length_section(&mut md, &sl)?;
         if input.upstream["settle_length"].contains_key("fig_settle_length.png") {
             writeln!(

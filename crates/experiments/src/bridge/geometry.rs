@@ -66,8 +66,11 @@ impl GeometryCriterion {
 /// The bridge's shape at one settle time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GeometrySample {
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub t_s: f64,
     /// Half-density radius at the mid-plane \[m\] (NaN where no edge was found).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub radius_m: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub centre_packing_fraction: f64,
 }
