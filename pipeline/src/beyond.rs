@@ -14,7 +14,7 @@ use rubble_analytic::ellipsoid::Ellipsoid;
 use rubble_analytic::failure;
 use rubble_dag::{Outputs, StageInput};
 use rubble_figures::{palette, spin, Axis, Figure, Layer};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -131,17 +131,22 @@ pub fn beyond(input: &StageInput) -> Result<Outputs> {
     let mut predictions = vec![];
     for d_um in [1.0f64, 10.0, 100.0] {
         let r = 0.5e-6 * d_um;
-        predictions.push(json!({
-            "grain_diameter_um": d_um,
-            "paper_pa": rubble_analytic::strength::yield_strength_pa(p.s_yy_n_per_m, r)?,
-            "size_independent_pa": rubble_analytic::strength::size_independent_strength_pa(
-                p.s_yy_n_per_m, r, r_ref, reduction)?,
-        }));
+        predictions.push(LawPrediction {
+            grain_diameter_um: d_um,
+            paper_pa: rubble_analytic::strength::yield_strength_pa(p.s_yy_n_per_m, r)?,
+            size_independent_pa: rubble_analytic::strength::size_independent_strength_pa(
+                p.s_yy_n_per_m,
+                r,
+                r_ref,
+                reduction,
+            )?,
+        });
     }
-    let for_25pa = json!({
-        "paper_diameter_um": 2e6 * rubble_analytic::strength::mean_radius_for_strength_m(p.s_yy_n_per_m, 25.0)?,
-        "size_independent_diameter_um": 2e6 * rough_radius(25.0)?.unwrap_or(f64::NAN),
-    });
+    let for_25pa = For25Pa {
+        paper_diameter_um: 2e6
+            * rubble_analytic::strength::mean_radius_for_strength_m(p.s_yy_n_per_m, 25.0)?,
+        size_independent_diameter_um: 2e6 * rough_radius(25.0)?.unwrap_or(f64::NAN),
+    };
     let bodies = p.bodies["body"]
         .as_array()
         .with_context(|| format!("{BODIES_FILE}: no [[body]] table"))?;
@@ -215,65 +220,75 @@ pub fn beyond(input: &StageInput) -> Result<Outputs> {
         } else {
             "below the cohesionless limit"
         };
-        rows.push(json!({
-            "id": id,
-            "short_name": short_name(b, id),
-            "name": match b["epoch"].as_str() {
+        // The bodies file's words, kept as it writes them (a string, or nothing).
+        let text = |v: &Value| v.as_str().map(String::from);
+        let fin = |x: f64| x.is_finite().then_some(x);
+        rows.push(BodyRow {
+            id: id.to_string(),
+            short_name: short_name(b, id),
+            name: match b["epoch"].as_str() {
                 Some(e) => format!("{}, {e}", b["name"].as_str().unwrap_or(id)),
                 None => b["name"].as_str().unwrap_or(id).to_string(),
             },
-            "period_h": period.0,
-            "diameter_m": [diameter.0, diameter.1, diameter.2],
-            "bulk_density_kg_m3": [density.0, density.1, density.2],
-            "density_assumed": density_assumed,
-            "axis_ratios": [qb, qc],
-            "shape_assumed_sphere": shape_assumed,
-            "friction_angle_deg": phi,
-            "friction_angle_source": phi_source,
-            "tumbling": b["tumbling"]["value"],
-            "required_cohesion_pa": {"central": central, "low": lo, "high": hi},
-            "implied_mean_grain_radius_m": grain(central),
-            "implied_mean_grain_radius_size_independent_m": rough_radius(central)?,
-            "place": place,
-            "published_cohesion_pa": published.map(|(v, l, h)| json!({"central": v, "low": l,
-                "high": if h.is_finite() { json!(h) } else { Value::Null }})),
-            "published_kind": b["published_cohesion_pa"]["kind"],
-            "published_source": b["published_cohesion_pa"]["source"],
-            "grain_radius_from_published_m": published.and_then(|(v, ..)| grain(v)),
-            "verdict": verdict,
-            "sources": {
-                "period_h": b["period_h"]["source"],
-                "diameter_m": b["diameter_m"]["source"],
-                "bulk_density_kg_m3": if density_assumed {
-                    json!("none published: the population's bulk density, ±25 %, assumed")
-                } else {
-                    b["bulk_density_kg_m3"]["source"].clone()
-                },
-                "axis_ratio_b_over_a": b["axis_ratio_b_over_a"]["source"],
-                "axis_ratio_c_over_a": b["axis_ratio_c_over_a"]["source"],
-                "friction_angle_deg": b["friction_angle_deg"]["source"],
-                "published_cohesion_pa": b["published_cohesion_pa"]["source"],
+            period_h: period.0,
+            diameter_m: [fin(diameter.0), fin(diameter.1), fin(diameter.2)],
+            bulk_density_kg_m3: [fin(density.0), fin(density.1), fin(density.2)],
+            density_assumed,
+            axis_ratios: [qb, qc],
+            shape_assumed_sphere: shape_assumed,
+            friction_angle_deg: phi,
+            friction_angle_source: phi_source.to_string(),
+            tumbling: b["tumbling"]["value"].as_bool(),
+            required_cohesion_pa: CohesionRange {
+                central,
+                low: lo,
+                high: hi,
             },
-        }));
+            implied_mean_grain_radius_m: grain(central),
+            implied_mean_grain_radius_size_independent_m: rough_radius(central)?,
+            place: place.to_string(),
+            published_cohesion_pa: published.map(|(v, l, h)| PublishedCohesion {
+                central: v,
+                low: l,
+                high: fin(h),
+            }),
+            published_kind: text(&b["published_cohesion_pa"]["kind"]),
+            published_source: text(&b["published_cohesion_pa"]["source"]),
+            grain_radius_from_published_m: published.and_then(|(v, ..)| grain(v)),
+            verdict: verdict.to_string(),
+            sources: Sources {
+                period_h: text(&b["period_h"]["source"]),
+                diameter_m: text(&b["diameter_m"]["source"]),
+                bulk_density_kg_m3: if density_assumed {
+                    Some("none published: the population's bulk density, ±25 %, assumed".into())
+                } else {
+                    text(&b["bulk_density_kg_m3"]["source"])
+                },
+                axis_ratio_b_over_a: text(&b["axis_ratio_b_over_a"]["source"]),
+                axis_ratio_c_over_a: text(&b["axis_ratio_c_over_a"]["source"]),
+                friction_angle_deg: text(&b["friction_angle_deg"]["source"]),
+                published_cohesion_pa: text(&b["published_cohesion_pa"]["source"]),
+            },
+        });
     }
-    let count = |word: &str| {
-        rows.iter()
-            .filter(|r| r["verdict"].as_str().is_some_and(|v| v.starts_with(word)))
-            .count()
-    };
+    let count = |word: &str| rows.iter().filter(|r| r.verdict.starts_with(word)).count();
     let (supports, contradicts, untested) =
         (count("supports"), count("contradicts"), count("not tested"));
-    Ok(crate::output::json_output(json!({
-        "bodies": rows,
-        "s_yy_n_per_m": p.s_yy_n_per_m,
-        "size_independent_law": {"reference_radius_m": r_ref, "reduction": reduction,
-                                 "predictions": predictions, "for_25_pa": for_25pa},
-        "weak_pa": WEAK_PA,
-        "strong_pa": STRONG_PA,
-        "supports": supports,
-        "contradicts": contradicts,
-        "not_tested": untested,
-    })))
+    Ok(crate::output::values_output(&BeyondValues {
+        bodies: rows,
+        s_yy_n_per_m: p.s_yy_n_per_m,
+        size_independent_law: SizeIndependentLaw {
+            reference_radius_m: r_ref,
+            reduction,
+            predictions,
+            for_25_pa: for_25pa,
+        },
+        weak_pa: WEAK_PA,
+        strong_pa: STRONG_PA,
+        supports,
+        contradicts,
+        not_tested: untested,
+    }))
 }
 
 /// The paper's Fig. 12 axes with the bodies marked (error bars over their published diameter
@@ -284,14 +299,13 @@ pub fn fig_beyond(input: &StageInput) -> Result<Outputs> {
         figures: FiguresConfig,
     }
     let style: F = input.params()?;
-    let v: Value = input.upstream_json("beyond", "values.json")?;
+    let v: BeyondValues = crate::output::upstream_values(input, "beyond")?;
     let fail: crate::table1_failure::FailureValues =
         crate::output::upstream_values(input, "failure")?;
     let mut layers = crate::population::strength_lines(&fail.spin_limits, None);
-    for (k, b) in v["bodies"].as_array().into_iter().flatten().enumerate() {
-        let p_h = b["period_h"].as_f64().unwrap_or(f64::NAN);
-        let rate = spin::period_h_to_rev_per_day(p_h);
-        let d = |i: usize| b["diameter_m"][i].as_f64().unwrap_or(f64::NAN) / 1e3;
+    for (k, b) in v.bodies.iter().enumerate() {
+        let rate = spin::period_h_to_rev_per_day(b.period_h);
+        let d = |i: usize| b.diameter_m[i].unwrap_or(f64::NAN) / 1e3;
         let color = palette::SERIES[k % palette::SERIES.len()];
         layers.push(Layer::Segments {
             label: String::new(),
@@ -302,7 +316,7 @@ pub fn fig_beyond(input: &StageInput) -> Result<Outputs> {
         // Short names keep the legend narrow enough to leave the small fast bodies visible;
         // annotations beside the points overlapped where bodies crowd near the barrier.
         layers.push(Layer::Scatter {
-            label: b["short_name"].as_str().unwrap_or("?").to_string(),
+            label: b.short_name.clone(),
             points: vec![(d(0), rate)],
             color,
             marker_px: 7,
@@ -320,4 +334,206 @@ pub fn fig_beyond(input: &StageInput) -> Result<Outputs> {
     let mut dropped = serde_json::Map::new();
     emit(&mut out, "fig_beyond", &fig, &mut dropped)?;
     Ok(out)
+}
+
+/// What the `beyond` stage writes to `values.json`, written and read through this type.
+/// Intervals keep JSON's null where a bound is open (an infinite upper bound).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct BeyondValues {
+    pub bodies: Vec<BodyRow>,
+    pub s_yy_n_per_m: f64,
+    pub size_independent_law: SizeIndependentLaw,
+    pub weak_pa: f64,
+    pub strong_pa: f64,
+    /// How many bodies each verdict has.
+    pub supports: usize,
+    pub contradicts: usize,
+    pub not_tested: usize,
+}
+
+/// One body against the paper's model.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct BodyRow {
+    pub id: String,
+    pub short_name: String,
+    pub name: String,
+    pub period_h: f64,
+    /// (central, low, high).
+    pub diameter_m: [Option<f64>; 3],
+    pub bulk_density_kg_m3: [Option<f64>; 3],
+    pub density_assumed: bool,
+    /// b/a, c/a.
+    pub axis_ratios: [f64; 2],
+    pub shape_assumed_sphere: bool,
+    pub friction_angle_deg: f64,
+    pub friction_angle_source: String,
+    pub tumbling: Option<bool>,
+    pub required_cohesion_pa: CohesionRange,
+    pub implied_mean_grain_radius_m: Option<f64>,
+    pub implied_mean_grain_radius_size_independent_m: Option<f64>,
+    pub place: String,
+    pub published_cohesion_pa: Option<PublishedCohesion>,
+    pub published_kind: Option<String>,
+    pub published_source: Option<String>,
+    pub grain_radius_from_published_m: Option<f64>,
+    pub verdict: String,
+    pub sources: Sources,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct CohesionRange {
+    pub central: f64,
+    pub low: f64,
+    pub high: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PublishedCohesion {
+    pub central: f64,
+    pub low: f64,
+    /// None: no upper bound published.
+    pub high: Option<f64>,
+}
+
+/// Each value's source, in the bodies file's words (None where it gives none).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Sources {
+    pub period_h: Option<String>,
+    pub diameter_m: Option<String>,
+    pub bulk_density_kg_m3: Option<String>,
+    pub axis_ratio_b_over_a: Option<String>,
+    pub axis_ratio_c_over_a: Option<String>,
+    pub friction_angle_deg: Option<String>,
+    pub published_cohesion_pa: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SizeIndependentLaw {
+    pub reference_radius_m: f64,
+    pub reduction: f64,
+    pub predictions: Vec<LawPrediction>,
+    pub for_25_pa: For25Pa,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct LawPrediction {
+    pub grain_diameter_um: f64,
+    pub paper_pa: f64,
+    pub size_independent_pa: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct For25Pa {
+    pub paper_diameter_um: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub size_independent_diameter_um: f64,
+}
+
+/// Beyond the paper: the bodies measured since 2014 against the paper's strength model.
+pub(crate) fn beyond_section(
+    md: &mut String,
+    v: &BeyondValues,
+    figure: Option<String>,
+) -> Result<()> {
+    use crate::report::format::sig;
+    use std::fmt::Write;
+    let f = |x: f64| {
+        Some(x)
+            .filter(|x| x.is_finite())
+            .map_or("—".to_string(), sig)
+    };
+    let fo = |x: Option<f64>| x.map_or("—".to_string(), sig);
+    writeln!(
+        md,
+        "## Beyond the paper: its strength model against bodies measured since 2014\n"
+    )?;
+    writeln!(md, "Each body's published spin, size, shape and bulk density (configs/beyond/bodies.toml, every value with its source and uncertainty) give the cohesion the paper's model needs to hold it together: Holsapple's full Drucker–Prager limit at the body's centre, with its published friction angle where there is one, else the paper's conservative 90°; the range is over the corners of the published uncertainties. The paper's law σ = s_yy / r̄ (s_yy = {} N/m) turns a cohesion into a mean grain radius. **supports**: the published cohesion reaches what the model needs; **contradicts**: it lies wholly below; **not tested**: gravity and friction alone hold the body at its spin, so its spin says nothing about cohesion.\n", sig(v.s_yy_n_per_m))?;
+    writeln!(md, "| body | P [h] | D [m] | ρ [kg/m³] | φ [°] | cohesion the model needs [Pa] | mean grain radius it implies | against the paper's curves | published cohesion [Pa] | grain radius from it | verdict |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
+    let um = |r: Option<f64>| r.map_or("—".to_string(), |m| format!("{} µm", sig(m * 1e6)));
+    for b in &v.bodies {
+        let rc = &b.required_cohesion_pa;
+        let published = match &b.published_cohesion_pa {
+            Some(p) => format!(
+                "{} ({}–{}; {})",
+                f(p.central),
+                f(p.low),
+                p.high.map_or("no upper bound".to_string(), sig),
+                b.published_kind.as_deref().unwrap_or("estimate")
+            ),
+            None => "—".into(),
+        };
+        writeln!(
+            md,
+            "| {} | {} | {} ({}–{}) | {}{} | {} | {} ({}–{}) | {} | {} | {} | {} | {} |",
+            b.name,
+            f(b.period_h),
+            fo(b.diameter_m[0]),
+            fo(b.diameter_m[1]),
+            fo(b.diameter_m[2]),
+            fo(b.bulk_density_kg_m3[0]),
+            if b.density_assumed {
+                " (assumed: none published)"
+            } else {
+                ""
+            },
+            f(b.friction_angle_deg),
+            f(rc.central),
+            f(rc.low),
+            f(rc.high),
+            um(b.implied_mean_grain_radius_m),
+            b.place,
+            published,
+            um(b.grain_radius_from_published_m),
+            b.verdict,
+        )?;
+    }
+    writeln!(md, "\n**{} bodies support the 2014 model, {} contradict it, {} are not tested by their spin.** Shapes without published axis ratios are spheres; D is read as the volume-equivalent diameter; the sources' own words on each value are in the bodies file.\n", v.supports, v.contradicts, v.not_tested)?;
+    writeln!(md, "Where each value comes from (the bodies file keeps the uncertainties and the sources' own words):\n")?;
+    for b in &v.bodies {
+        let src = &b.sources;
+        let parts: Vec<String> = [
+            ("P", &src.period_h),
+            ("D", &src.diameter_m),
+            ("ρ", &src.bulk_density_kg_m3),
+            ("b/a", &src.axis_ratio_b_over_a),
+            ("c/a", &src.axis_ratio_c_over_a),
+            ("φ", &src.friction_angle_deg),
+            ("cohesion", &src.published_cohesion_pa),
+        ]
+        .iter()
+        .filter_map(|(what, t)| t.as_ref().map(|t| format!("{what}: {t}")))
+        .collect();
+        writeln!(md, "- **{}**: {}", b.name, parts.join("; "))?;
+    }
+    writeln!(md)?;
+    let law = &v.size_independent_law;
+    writeln!(md, "**An alternative cohesion law.** Persson & Biele (2022) argue that surface roughness lowers the van der Waals force between rock grains about 100× for micrometre grains and makes it independent of their size. Only their abstract was readable, so the law here is that abstract read literally (configs/beyond/cohesion_laws.toml): every contact carries the smooth force of a 1 µm grain divided by {}, whatever the grain size; in the paper's strength law (a force ∝ r̄ per contact over a contact density ∝ 1/r̄²) that gives σ = s_yy (r_ref / {}) / r̄², falling as 1/r̄² instead of 1/r̄.\n", f(law.reduction), f(law.reduction))?;
+    writeln!(md, "| grain diameter | the paper's strength | with the size-independent force |\n|---|---|---|")?;
+    for pr in &law.predictions {
+        writeln!(
+            md,
+            "| {} µm | {} Pa | {} Pa |",
+            f(pr.grain_diameter_um),
+            f(pr.paper_pa),
+            f(pr.size_independent_pa)
+        )?;
+    }
+    writeln!(md, "\nThe paper's 25 Pa needs grains of {} µm (its 12.5 µm) under its own law, {} µm under the size-independent one, below the 1 µm the law is anchored at (the abstract states the reduction for micrometre grains and larger): a body held by 25 Pa would need sub-micron fines throughout, where neither law is tested. The table's \"mean grain radius it implies\" column reads each body's required cohesion through the paper's law; through the size-independent one the required cohesions need mean radii of {}.\n",
+        f(law.for_25_pa.paper_diameter_um), f(law.for_25_pa.size_independent_diameter_um),
+        v.bodies.iter()
+            .filter_map(|b| b.implied_mean_grain_radius_size_independent_m.map(|r| format!("{} µm ({})", sig(r * 1e6), b.short_name)))
+            .collect::<Vec<_>>().join(", "))?;
+    writeln!(md, "The LCDB release read here is newer than the paper's; the §6 statements it moves are in the failure section's table.\n")?;
+    if let Some(shown) = figure {
+        writeln!(md, "{shown}")?;
+    }
+    Ok(())
 }

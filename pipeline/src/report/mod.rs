@@ -396,8 +396,16 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         crate::accuracy::report::report_section(&mut md, &v, &t, profile)?;
     }
 
-    if let Some(bv) = values("beyond") {
-        beyond_section(&mut md, &bv, input.upstream.contains_key("fig_beyond"))?;
+    if let Some(bytes) = input.upstream_file("beyond", "values.json").ok() {
+        let figure_made = input.upstream.contains_key("fig_beyond");
+        let shown = figure_made.then(|| {
+            figure(
+                "fig_beyond",
+                "fig_beyond",
+                "bodies since 2014 on Fig. 12's axes",
+            )
+        });
+        crate::beyond::beyond_section(&mut md, &parse_values("beyond", bytes)?, shown)?;
     }
     writeln!(md, "\n## Figures\n")?;
     writeln!(md, "Fig. 2 overlays Apollo grain-size measurements (Mitchell et al. 1972) that are not available as data: only the ideal curves are drawn.\n")?;
@@ -537,113 +545,6 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         }))?,
     );
     Ok(out)
-}
-
-/// Beyond the paper: the bodies measured since 2014 against the paper's strength model.
-fn beyond_section(md: &mut String, v: &Value, figure_made: bool) -> Result<()> {
-    let f = |x: &Value| x.as_f64().map_or("—".to_string(), sig);
-    writeln!(
-        md,
-        "## Beyond the paper: its strength model against bodies measured since 2014\n"
-    )?;
-    writeln!(md, "Each body's published spin, size, shape and bulk density (configs/beyond/bodies.toml, every value with its source and uncertainty) give the cohesion the paper's model needs to hold it together: Holsapple's full Drucker–Prager limit at the body's centre, with its published friction angle where there is one, else the paper's conservative 90°; the range is over the corners of the published uncertainties. The paper's law σ = s_yy / r̄ (s_yy = {} N/m) turns a cohesion into a mean grain radius. **supports**: the published cohesion reaches what the model needs; **contradicts**: it lies wholly below; **not tested**: gravity and friction alone hold the body at its spin, so its spin says nothing about cohesion.\n", sig(v["s_yy_n_per_m"].as_f64().unwrap_or(f64::NAN)))?;
-    writeln!(md, "| body | P [h] | D [m] | ρ [kg/m³] | φ [°] | cohesion the model needs [Pa] | mean grain radius it implies | against the paper's curves | published cohesion [Pa] | grain radius from it | verdict |\n|---|---|---|---|---|---|---|---|---|---|---|")?;
-    let um = |r: &Value| {
-        r.as_f64()
-            .map_or("—".to_string(), |m| format!("{} µm", sig(m * 1e6)))
-    };
-    for b in v["bodies"].as_array().into_iter().flatten() {
-        let rc = &b["required_cohesion_pa"];
-        let f = |x: &Value| x.as_f64().map_or("—".to_string(), sig);
-        let published = match b["published_cohesion_pa"].as_object() {
-            Some(p) => format!(
-                "{} ({}–{}; {})",
-                f(&p["central"]),
-                f(&p["low"]),
-                p["high"].as_f64().map_or("no upper bound".to_string(), sig),
-                b["published_kind"].as_str().unwrap_or("estimate")
-            ),
-            None => "—".into(),
-        };
-        writeln!(
-            md,
-            "| {} | {} | {} ({}–{}) | {}{} | {} | {} ({}–{}) | {} | {} | {} | {} | {} |",
-            b["name"].as_str().unwrap_or("?"),
-            f(&b["period_h"]),
-            f(&b["diameter_m"][0]),
-            f(&b["diameter_m"][1]),
-            f(&b["diameter_m"][2]),
-            f(&b["bulk_density_kg_m3"][0]),
-            if b["density_assumed"] == json!(true) {
-                " (assumed: none published)"
-            } else {
-                ""
-            },
-            f(&b["friction_angle_deg"]),
-            f(&rc["central"]),
-            f(&rc["low"]),
-            f(&rc["high"]),
-            um(&b["implied_mean_grain_radius_m"]),
-            b["place"].as_str().unwrap_or("?"),
-            published,
-            um(&b["grain_radius_from_published_m"]),
-            b["verdict"].as_str().unwrap_or("?"),
-        )?;
-    }
-    writeln!(md, "\n**{} bodies support the 2014 model, {} contradict it, {} are not tested by their spin.** Shapes without published axis ratios are spheres; D is read as the volume-equivalent diameter; the sources' own words on each value are in the bodies file.\n", v["supports"], v["contradicts"], v["not_tested"])?;
-    writeln!(md, "Where each value comes from (the bodies file keeps the uncertainties and the sources' own words):\n")?;
-    for b in v["bodies"].as_array().into_iter().flatten() {
-        let src = &b["sources"];
-        let parts: Vec<String> = [
-            ("P", "period_h"),
-            ("D", "diameter_m"),
-            ("ρ", "bulk_density_kg_m3"),
-            ("b/a", "axis_ratio_b_over_a"),
-            ("c/a", "axis_ratio_c_over_a"),
-            ("φ", "friction_angle_deg"),
-            ("cohesion", "published_cohesion_pa"),
-        ]
-        .iter()
-        .filter_map(|(what, key)| src[*key].as_str().map(|t| format!("{what}: {t}")))
-        .collect();
-        writeln!(
-            md,
-            "- **{}**: {}",
-            b["name"].as_str().unwrap_or("?"),
-            parts.join("; ")
-        )?;
-    }
-    writeln!(md)?;
-    let law = &v["size_independent_law"];
-    writeln!(md, "**An alternative cohesion law.** Persson & Biele (2022) argue that surface roughness lowers the van der Waals force between rock grains about 100× for micrometre grains and makes it independent of their size. Only their abstract was readable, so the law here is that abstract read literally (configs/beyond/cohesion_laws.toml): every contact carries the smooth force of a 1 µm grain divided by {}, whatever the grain size; in the paper's strength law (a force ∝ r̄ per contact over a contact density ∝ 1/r̄²) that gives σ = s_yy (r_ref / {}) / r̄², falling as 1/r̄² instead of 1/r̄.\n", f(&law["reduction"]), f(&law["reduction"]))?;
-    writeln!(md, "| grain diameter | the paper's strength | with the size-independent force |\n|---|---|---|")?;
-    for pr in law["predictions"].as_array().into_iter().flatten() {
-        writeln!(
-            md,
-            "| {} µm | {} Pa | {} Pa |",
-            f(&pr["grain_diameter_um"]),
-            f(&pr["paper_pa"]),
-            f(&pr["size_independent_pa"])
-        )?;
-    }
-    writeln!(md, "\nThe paper's 25 Pa needs grains of {} µm (its 12.5 µm) under its own law, {} µm under the size-independent one, below the 1 µm the law is anchored at (the abstract states the reduction for micrometre grains and larger): a body held by 25 Pa would need sub-micron fines throughout, where neither law is tested. The table's \"mean grain radius it implies\" column reads each body's required cohesion through the paper's law; through the size-independent one the required cohesions need mean radii of {}.\n",
-        f(&law["for_25_pa"]["paper_diameter_um"]), f(&law["for_25_pa"]["size_independent_diameter_um"]),
-        v["bodies"].as_array().into_iter().flatten()
-            .filter_map(|b| b["implied_mean_grain_radius_size_independent_m"].as_f64().map(|r| format!("{} µm ({})", sig(r * 1e6), b["short_name"].as_str().unwrap_or("?"))))
-            .collect::<Vec<_>>().join(", "))?;
-    writeln!(md, "The LCDB release read here is newer than the paper's; the §6 statements it moves are in the failure section's table.\n")?;
-    if figure_made {
-        writeln!(
-            md,
-            "{}",
-            figure(
-                "fig_beyond",
-                "fig_beyond",
-                "bodies since 2014 on Fig. 12's axes"
-            )
-        )?;
-    }
-    Ok(())
 }
 
 /// A figure as the report shows it: the PNG, a link to its SVG, and its caption (what is drawn and
