@@ -48,6 +48,32 @@ pub(crate) fn parse_values<T: Serialize + DeserializeOwned>(
     Ok(v)
 }
 
+/// A stage's values as the report reads them: through their type (an unknown key, a missing
+/// one or a value of another kind is an error naming the stage), from the stage's own output or
+/// from the pinned record (`rubble pin`), whose numbers are rounded and whose long arrays are
+/// stand-ins (`{"#len", "#sha256"}`, read here as empty: the report never prints one).
+pub(crate) fn report_values<T: DeserializeOwned>(stage: &str, bytes: &[u8]) -> Result<T> {
+    fn drop_stand_ins(v: &mut Value) {
+        match v {
+            Value::Object(o) if o.contains_key("#len") && o.contains_key("#sha256") => {
+                *v = Value::Array(vec![]);
+            }
+            Value::Object(o) => o.values_mut().for_each(drop_stand_ins),
+            Value::Array(a) => a.iter_mut().for_each(drop_stand_ins),
+            _ => {}
+        }
+    }
+    let mut v: Value = serde_json::from_slice(bytes)
+        .with_context(|| format!("`{stage}`/values.json is not JSON"))?;
+    drop_stand_ins(&mut v);
+    serde_json::from_value(v).with_context(|| {
+        format!(
+            "`{stage}`/values.json does not read as {}",
+            std::any::type_name::<T>()
+        )
+    })
+}
+
 /// An upstream stage's values, read through their type ([`parse_values`]).
 pub(crate) fn upstream_values<T: Serialize + DeserializeOwned>(
     input: &StageInput,

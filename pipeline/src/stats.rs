@@ -24,17 +24,27 @@ pub(crate) fn mean_sd(xs: &[f64]) -> Value {
 }
 
 /// A sample over seeds, written as [`mean_sd`] writes it: `{n, mean, sd, min, max, values}`, `sd`
-/// null below two values, only `{n: 0}` when empty. The stored summary is recomputed from the
-/// values, so reading and writing one gives back the same bytes.
+/// null below two values, only `{n: 0}` when empty. The summary is kept as read, so a sample
+/// read from a stage's output writes back the same bytes, and one read from the pinned record
+/// (its numbers rounded) shows the record's own mean and sd.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct Sample {
     pub values: Vec<f64>,
+    mean: Option<f64>,
+    sd: Option<f64>,
+    min: Option<f64>,
+    max: Option<f64>,
 }
 
 impl Sample {
     pub fn of(values: &[f64]) -> Self {
+        let v = mean_sd(values);
         Self {
             values: values.to_vec(),
+            mean: v["mean"].as_f64(),
+            sd: v["sd"].as_f64(),
+            min: v["min"].as_f64(),
+            max: v["max"].as_f64(),
         }
     }
     pub fn n(&self) -> usize {
@@ -42,21 +52,22 @@ impl Sample {
     }
     /// The mean (None when empty or undefined, as `values.json` writes it: null).
     pub fn mean(&self) -> Option<f64> {
-        let m = self.values.iter().sum::<f64>() / self.values.len() as f64;
-        (!self.values.is_empty() && m.is_finite()).then_some(m)
+        self.mean
     }
     /// The sample standard deviation (None below two values).
     pub fn sd(&self) -> Option<f64> {
-        let m = self.mean()?;
-        let n = self.values.len() as f64;
-        let sd = (self.values.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        (self.values.len() > 1 && sd.is_finite()).then_some(sd)
+        self.sd
     }
 }
 
 impl serde::Serialize for Sample {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        mean_sd(&self.values).serialize(s)
+        if self.values.is_empty() {
+            return serde_json::json!({"n": 0}).serialize(s);
+        }
+        serde_json::json!({"n": self.values.len(), "mean": self.mean, "sd": self.sd,
+                           "min": self.min, "max": self.max, "values": self.values})
+        .serialize(s)
     }
 }
 
@@ -70,16 +81,12 @@ impl<'de> serde::Deserialize<'de> for Sample {
             #[serde(default)]
             values: Vec<Option<f64>>,
             #[serde(default)]
-            #[allow(dead_code)]
             mean: Option<f64>,
             #[serde(default)]
-            #[allow(dead_code)]
             sd: Option<f64>,
             #[serde(default)]
-            #[allow(dead_code)]
             min: Option<f64>,
             #[serde(default)]
-            #[allow(dead_code)]
             max: Option<f64>,
         }
         let w = Written::deserialize(d)?;
@@ -96,6 +103,10 @@ impl<'de> serde::Deserialize<'de> for Sample {
                 .into_iter()
                 .map(|x| x.unwrap_or(f64::NAN))
                 .collect(),
+            mean: w.mean,
+            sd: w.sd,
+            min: w.min,
+            max: w.max,
         })
     }
 }

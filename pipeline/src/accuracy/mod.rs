@@ -32,6 +32,8 @@ use std::time::Instant;
 pub mod config;
 pub mod figures;
 pub mod report;
+pub mod values;
+use values::*;
 
 /// The bridge's headline numbers: (name, where in the pull's `values.json`).
 pub(crate) const BRIDGE_QUANTITIES: [(&str, &str); 7] = [
@@ -758,11 +760,7 @@ pub(crate) struct SizeParams {
 }
 
 /// A run's headline numbers (null where it could not measure one).
-pub(crate) fn quantities(
-    input: &StageInput,
-    r: &AccRun,
-    bridge: bool,
-) -> Result<BTreeMap<String, Option<f64>>> {
+pub(crate) fn quantities(input: &StageInput, r: &AccRun, bridge: bool) -> Result<Quantities> {
     let prep: Value = input.upstream_json(&r.prep, "values.json")?;
     let run: Value = if bridge {
         crate::bridges::aggregate::pull_values(input, &r.run)?
@@ -814,21 +812,26 @@ pub(crate) fn same_physics(input: &StageInput, a: &AccRun, b: &AccRun) -> bool {
 }
 
 /// Relative spread of each quantity over the spread runs: sd / |mean|.
-pub(crate) fn spread(rows: &[BTreeMap<String, Option<f64>>]) -> BTreeMap<String, Value> {
+pub(crate) fn spread(rows: &[Quantities]) -> BTreeMap<String, SeedSpread> {
     let mut out = BTreeMap::new();
     let Some(first) = rows.first() else {
         return out;
     };
     for name in first.keys() {
         let xs: Vec<f64> = rows.iter().filter_map(|r| r[name]).collect();
-        let s = crate::stats::mean_sd(&xs);
-        let rel = match (s["mean"].as_f64(), s["sd"].as_f64()) {
+        let s = crate::stats::Sample::of(&xs);
+        let rel = match (s.mean(), s.sd()) {
             (Some(m), Some(sd)) if m != 0.0 => Some(sd / m.abs()),
             _ => None,
         };
         out.insert(
             name.clone(),
-            json!({"n": xs.len(), "mean": s["mean"], "sd": s["sd"], "relative_sd": rel}),
+            SeedSpread {
+                n: xs.len(),
+                mean: s.mean(),
+                sd: s.sd(),
+                relative_sd: rel,
+            },
         );
     }
     out
@@ -841,7 +844,7 @@ pub(crate) fn study(
     spread_runs: &[AccRun],
     bridge: bool,
     timing: &crate::accuracy::config::AccuracyTiming,
-) -> Result<(Value, Value)> {
+) -> Result<(Study, Value)> {
     let mut q = vec![];
     for r in runs {
         q.push(quantities(input, r, bridge)?);
@@ -893,7 +896,7 @@ pub(crate) fn study(
                     (Some(x), Some(rf)) if rf == 0.0 && *x == 0.0 => Some(0.0),
                     _ => None,
                 };
-                let rel_sd = spread.get(name).and_then(|s| s["relative_sd"].as_f64());
+                let rel_sd = spread.get(name).and_then(|s| s.relative_sd);
                 let o = match (e, rel_sd) {
                     (Some(e), Some(s)) if s > 0.0 => Some(e / s),
                     _ => None,
@@ -901,7 +904,13 @@ pub(crate) fn study(
                 if let Some(o) = o {
                     over.push(o);
                 }
-                err.insert(name.clone(), json!({"relative_error": e, "over_spread": o}));
+                err.insert(
+                    name.clone(),
+                    QuantityError {
+                        relative_error: e,
+                        over_spread: o,
+                    },
+                );
             }
             let rms = if over.is_empty() {
                 None
@@ -915,19 +924,24 @@ pub(crate) fn study(
                 .upstream_json::<Value>(&r.prep, "values.json")
                 .ok()
                 .and_then(|v| v["settled"].as_bool());
-            rows.push(json!({
-                "axis": axis, "label": r.label, "value": r.value, "settled": settled,
-                "is_reference": i == reference, "is_profile": r.label == runs[base].label,
-                "stages": [r.prep, r.run],
-                "values": q[i], "errors": err,
-                "rms_error_over_spread": rms,
-                "identical_to_profile_run": identical,
-                "prep_steps": steps,
-                "steps_over_profile": match (steps, base_steps) {
+            rows.push(StudyRow {
+                axis: axis.to_string(),
+                label: r.label.clone(),
+                value: r.value.clone(),
+                settled,
+                is_reference: i == reference,
+                is_profile: r.label == runs[base].label,
+                stages: [r.prep.clone(), r.run.clone()],
+                values: q[i].clone(),
+                errors: err,
+                rms_error_over_spread: rms,
+                identical_to_profile_run: identical,
+                prep_steps: steps,
+                steps_over_profile: match (steps, base_steps) {
                     (Some(s), Some(b)) if b > 0 => Some(s as f64 / b as f64),
                     _ => None,
                 },
-            }));
+            });
             let w = wall(r);
             let c = &costs[i];
             timing_rows.push(json!({
@@ -940,13 +954,21 @@ pub(crate) fn study(
             }));
         }
     }
-    let spread_rows: Vec<Value> = spread_runs
+    let spread_rows: Vec<SpreadRun> = spread_runs
         .iter()
         .zip(&sq)
-        .map(|(r, v)| json!({"label": r.label, "stages": [r.prep, r.run], "values": v}))
+        .map(|(r, v)| SpreadRun {
+            label: r.label.clone(),
+            stages: [r.prep.clone(), r.run.clone()],
+            values: v.clone(),
+        })
         .collect();
     Ok((
-        json!({"rows": rows, "spread": spread, "spread_runs": spread_rows}),
+        Study {
+            rows,
+            spread,
+            spread_runs: spread_rows,
+        },
         Value::Array(timing_rows),
     ))
 }
@@ -1086,7 +1108,7 @@ pub(crate) fn time_per_call(calls: usize, mut f: impl FnMut() -> f64) -> f64 {
 pub(crate) fn analytic(
     p: &crate::accuracy::config::AccuracyAnalytic,
     sd: &SizeParams,
-) -> Result<(Value, Value)> {
+) -> Result<(AnalyticStudy, Value)> {
     let [a, b, c] = p.ellipsoid_axes_m;
     let e = Ellipsoid::new(a, b, c)?;
     let exact = e.index_symbols_with_tolerance(RD_TOLERANCE);
@@ -1106,8 +1128,13 @@ pub(crate) fn analytic(
             .map(|i| ((v[i] - exact[i]) / exact[i]).abs())
             .fold(0.0, f64::max);
         let sum_err = ((v[0] + v[1] + v[2]) - 2.0).abs() / 2.0;
-        rd_rows.push(json!({"tolerance": tol, "index_symbols": v, "max_relative_error": err,
-                            "sum_minus_two_over_two": sum_err, "is_reference": tol == RD_TOLERANCE}));
+        rd_rows.push(RdRow {
+            tolerance: tol,
+            index_symbols: v,
+            max_relative_error: err,
+            sum_minus_two_over_two: sum_err,
+            is_reference: tol == RD_TOLERANCE,
+        });
         let t = time_per_call(p.timing_calls, || e.index_symbols_with_tolerance(tol)[0]);
         rd_time.push(json!({"tolerance": tol, "s_per_call": t, "time_over_reference": t / t_ref}));
     }
@@ -1134,40 +1161,55 @@ pub(crate) fn analytic(
         };
         for &n in &p.simpson_intervals {
             let v = mean(n);
-            q_rows.push(json!({"smallest_radius_m": r0, "intervals": n, "mean_radius_m": v,
-                               "closed_form_m": closed, "relative_error": ((v - closed) / closed).abs()}));
+            q_rows.push(QuadratureRow {
+                smallest_radius_m: r0,
+                intervals: n,
+                mean_radius_m: v,
+                closed_form_m: closed,
+                relative_error: ((v - closed) / closed).abs(),
+            });
             let calls = (p.timing_calls / n.max(1)).max(1);
             q_time.push(json!({"smallest_radius_m": r0, "intervals": n,
                                "s_per_evaluation": time_per_call(calls, || mean(n))}));
         }
     }
     Ok((
-        json!({"rd": {"ellipsoid_axes_m": p.ellipsoid_axes_m, "rows": rd_rows},
-               "quadrature": {"rows": q_rows}}),
+        AnalyticStudy {
+            rd: RdStudy {
+                ellipsoid_axes_m: p.ellipsoid_axes_m,
+                rows: rd_rows,
+            },
+            quadrature: QuadratureStudy { rows: q_rows },
+        },
         json!({"rd": rd_time, "quadrature": q_time}),
     ))
 }
 
 pub(crate) fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
     let p: StudyParams = input.params()?;
-    let mut values = json!({"bridge_system": p.bridge_system,
-                            "pile_bond_number": p.pile_bond_number,
-                            "pile_failure_spin_resolution_over_omega_sph": p.pile_kick_over_omega_sph});
     let mut timing = json!({});
+    let mut bridge = None;
     if !p.bridge_runs.is_empty() {
         let (v, t) = study(input, &p.bridge_runs, &p.bridge_spread, true, &p.timing)?;
-        values["bridge"] = v;
+        bridge = Some(v);
         timing["bridge"] = t;
     }
+    let mut pile = None;
     if !p.pile_runs.is_empty() {
         let (v, t) = study(input, &p.pile_runs, &p.pile_spread, false, &p.timing)?;
-        values["pile"] = v;
+        pile = Some(v);
         timing["pile"] = t;
     }
-    let (v, t) = analytic(&p.analytic, &p.size_distribution)?;
-    values["analytic"] = v;
+    let (analytic, t) = analytic(&p.analytic, &p.size_distribution)?;
     timing["analytic"] = t;
-    let mut out = crate::output::json_output(values);
+    let mut out = crate::output::values_output(&AccuracyValues {
+        bridge_system: p.bridge_system.clone(),
+        pile_bond_number: p.pile_bond_number,
+        pile_failure_spin_resolution_over_omega_sph: p.pile_kick_over_omega_sph,
+        bridge,
+        pile,
+        analytic,
+    });
     let mut t = serde_json::to_vec_pretty(&timing)?;
     t.push(b'\n');
     out.insert("timing.json".into(), t);

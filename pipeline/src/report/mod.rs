@@ -13,7 +13,7 @@ pub mod terms;
 
 use crate::bridges::report::bridges_section;
 use crate::config::Config;
-use crate::output::parse_values;
+use crate::output::report_values;
 use crate::pond::report::pond_section;
 use crate::protocol::report::protocol_section;
 use crate::report::format::{band_text, sig, stat_text};
@@ -346,22 +346,25 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         writeln!(md, "- {what}: **{v}** {unit}")?;
     }
     if let Some(bytes) = input.upstream_file("failure", "values.json").ok() {
-        crate::table1_failure::escape_section(&mut md, &parse_values("failure", bytes)?)?;
+        crate::table1_failure::escape_section(&mut md, &report_values("failure", bytes)?)?;
     }
     if let Some(bytes) = input.upstream_file("population", "values.json").ok() {
-        crate::population::population_claims_section(&mut md, &parse_values("population", bytes)?)?;
+        crate::population::population_claims_section(
+            &mut md,
+            &report_values("population", bytes)?,
+        )?;
     }
 
     if let Some(bytes) = input.upstream_file("bridges", "values.json").ok() {
-        let b = parse_values("bridges", bytes)?;
+        let b = report_values("bridges", bytes)?;
         bridges_section(&mut md, &b, values("strength").as_ref())?;
     }
     if let Some(bytes) = input.upstream_file("protocol", "values.json").ok() {
-        let pr = parse_values("protocol", bytes)?;
+        let pr = report_values("protocol", bytes)?;
         protocol_section(&mut md, &pr, &file, &sim_source, bp["fidelity"] == "paper")?;
     }
     if let Some(bytes) = input.upstream_file("settle_length", "values.json").ok() {
-        let sl = parse_values("settle_length", bytes)?;
+        let sl = report_values("settle_length", bytes)?;
         crate::protocol::report::settle_length_section(&mut md, &sl)?;
         if input.upstream["settle_length"].contains_key("fig_settle_length.png") {
             writeln!(
@@ -377,11 +380,11 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     }
     terms_section(&mut md, &input.params["terms"])?;
     if let Some(bytes) = input.upstream_file("pond", "values.json").ok() {
-        let r = parse_values("pond", bytes)?;
+        let r = report_values("pond", bytes)?;
         pond_section(&mut md, &r, &pond_source)?;
     }
     if let Some(bytes) = input.upstream_file("rubble_pile", "values.json").ok() {
-        let r = parse_values("rubble_pile", bytes)?;
+        let r = report_values("rubble_pile", bytes)?;
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
     if let Some(v) = values("accuracy") {
@@ -405,7 +408,7 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
                 "bodies since 2014 on Fig. 12's axes",
             )
         });
-        crate::beyond::beyond_section(&mut md, &parse_values("beyond", bytes)?, shown)?;
+        crate::beyond::beyond_section(&mut md, &report_values("beyond", bytes)?, shown)?;
     }
     writeln!(md, "\n## Figures\n")?;
     writeln!(md, "Fig. 2 overlays Apollo grain-size measurements (Mitchell et al. 1972) that are not available as data: only the ideal curves are drawn.\n")?;
