@@ -1,6 +1,7 @@
 //! `fig_accuracy`: error against cost per knob, with each axis's Pareto front.
 
-use crate::output::{emit, FiguresConfig};
+use super::values::{AccuracyValues, Study};
+use crate::output::{emit, upstream_values, FiguresConfig};
 use anyhow::Result;
 use rubble_dag::{Outputs, StageInput};
 use rubble_figures::{palette, Axis, Figure, Layer};
@@ -36,22 +37,21 @@ pub(crate) struct Point {
 }
 
 /// Per study, every run that has both a cost and an error.
-pub(crate) fn points(values: &Value, timing: &Value, study: &str) -> Vec<Point> {
-    let rows = values[study]["rows"]
-        .as_array()
-        .cloned()
-        .unwrap_or_default();
-    let times = timing[study].as_array().cloned().unwrap_or_default();
-    rows.iter()
+/// A study's runs with both a measured cost (its rows of `timing.json`) and an error.
+pub(crate) fn points(study: &Study, timing: &Value) -> Vec<Point> {
+    let times = timing.as_array().cloned().unwrap_or_default();
+    study
+        .rows
+        .iter()
         .zip(&times)
         .filter_map(|(r, t)| {
             Some(Point {
-                axis: r["axis"].as_str()?.to_string(),
-                label: r["label"].as_str()?.to_string(),
-                is_profile: r["is_profile"].as_bool().unwrap_or(false),
-                is_reference: r["is_reference"].as_bool().unwrap_or(false),
+                axis: r.axis.clone(),
+                label: r.label.clone(),
+                is_profile: r.is_profile,
+                is_reference: r.is_reference,
                 cost_s: t["cost_s"].as_f64()?,
-                error: r["rms_error_over_spread"].as_f64()?,
+                error: r.rms_error_over_spread?,
             })
         })
         .collect()
@@ -71,21 +71,26 @@ pub(crate) fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
         figures: FiguresConfig,
     }
     let style: P = input.params()?;
-    let values: Value = input.upstream_json("accuracy", "values.json")?;
+    let values: AccuracyValues = upstream_values(input, "accuracy")?;
     let timing: Value = input.upstream_json("accuracy", "timing.json")?;
     let mut out = Outputs::new();
     let mut dropped = serde_json::Map::new();
-    for (study, title) in [
+    for (study, title, data) in [
         (
             "bridge",
             "Bridge: error against cost per knob (lines: Pareto fronts)",
+            &values.bridge,
         ),
         (
             "pile",
             "Aggregate: error against cost per knob (lines: Pareto fronts)",
+            &values.pile,
         ),
     ] {
-        let pts = points(&values, &timing, study);
+        let Some(data) = data else {
+            continue;
+        };
+        let pts = points(data, &timing[study]);
         if pts.is_empty() {
             continue;
         }

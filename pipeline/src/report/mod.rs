@@ -387,7 +387,8 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
         let r = report_values("rubble_pile", bytes)?;
         rubble_pile_section(&mut md, &r, &rp_source)?;
     }
-    if let Some(v) = values("accuracy") {
+    if let Some(bytes) = input.upstream_file("accuracy", "values.json").ok() {
+        let v = report_values("accuracy", bytes)?;
         // A report built from the pinned record has no timing.json (machine-dependent, never
         // pinned): the section then shows the errors without the costs.
         let t = input
