@@ -1,14 +1,13 @@
 //! Table 1 (§4.4.2: Bond number, cohesive force, mean grain radius) and the §5–6 failure model
 //! (ellipsoid gravity, Drucker–Prager spin limits, escape cut-offs): their config and stages.
 
-use crate::output::{json_output, values_output};
+use crate::output::values_output;
 use anyhow::{Context, Result};
 use rubble_analytic::ellipsoid::{sphere_omega_sq, Ellipsoid};
 use rubble_analytic::failure::{self, FailureModel};
 use rubble_analytic::table1;
 use rubble_dag::{Outputs, StageInput};
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 use std::collections::BTreeMap;
 
 #[derive(Deserialize)]
@@ -49,12 +48,12 @@ pub fn table1(input: &StageInput) -> Result<Outputs> {
             r.mean_grain_radius_m * 1e3
         ));
     }
-    let mut out = json_output(json!({
-        "boulder_weight_n": t.boulder_weight_n,
-        "rows": rows,
-        "aggregate_estimate": agg,
-        "rows_with_aggregate_weight": rows_with_estimate,
-    }));
+    let mut out = values_output(&Table1Values {
+        boulder_weight_n: t.boulder_weight_n,
+        rows,
+        aggregate_estimate: agg,
+        rows_with_aggregate_weight: rows_with_estimate,
+    });
     out.insert("table1.csv".into(), csv.into_bytes());
     Ok(out)
 }
@@ -358,4 +357,16 @@ pub(crate) fn escape_section(md: &mut String, f: &FailureValues) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// What the `table1` stage writes to `values.json`, written and read through this type.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Table1Values {
+    pub boulder_weight_n: f64,
+    /// Table 1 recomputed with the printed weight.
+    pub rows: Vec<table1::Table1Row>,
+    /// The boulder weight a 2000-boulder aggregate of the stated size gives.
+    pub aggregate_estimate: table1::AggregateWeight,
+    pub rows_with_aggregate_weight: Vec<table1::Table1Row>,
 }

@@ -13,7 +13,7 @@ use crate::error::{finite, fraction, ordered, point_count, positive, AnalyticErr
 use crate::log_space;
 
 /// A cubic cumulative size distribution N(r) = N1 (r1/r)³ truncated to [r0, r1] (Appendix).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct CubicDistribution {
     /// Smallest grain radius r0 (m).
     pub min_radius_m: f64,
@@ -24,7 +24,7 @@ pub struct CubicDistribution {
 }
 
 /// All closed-form moments of one distribution, for snapshotting.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct DistributionSummary {
     /// The distribution summarised.
     pub distribution: CubicDistribution,
@@ -185,7 +185,7 @@ impl CubicDistribution {
 }
 
 /// Coating estimate of §2.3 for one boulder/grain pair.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct CoatingEstimate {
     /// Boulder size R (m); radius or diameter, the same measure as `grain_size_m`.
     pub boulder_size_m: f64,
@@ -402,7 +402,7 @@ pub fn weight_fraction_finer(
 }
 
 /// A sampled Fig. 2 ideal curve.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct WeightFractionCurve {
     /// Exponent b of N(>d) ∝ d^−b.
     pub exponent_b: f64,

@@ -59,7 +59,7 @@ pub fn projection_factor(half_angle_rad: f64) -> Result<f64> {
 }
 
 /// The paper's correction of the ideal law and what its arithmetic really gives.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct CorrectionComparison {
     /// Ideal s_Y (N/m).
     pub ideal_s_y_n_per_m: f64,
@@ -162,7 +162,7 @@ pub fn min_radius_for_mean_m(mean_radius_m: f64, max_radius_m: f64) -> Result<f6
 }
 
 /// Grain sizes implied by a target strength (§6: 25 Pa → 12.5 µm mean size, ~8 µm minimum size).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct GrainSizeForStrength {
     /// Target strength (Pa).
     pub strength_pa: f64,

@@ -8,7 +8,7 @@ use crate::strength::effective_area_m2;
 use crate::G_SI;
 
 /// One Table 1 row.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Table1Row {
     /// Bond number B = F_c / W.
     pub bond_number: f64,
@@ -61,7 +61,7 @@ pub const TABLE1_BOULDER_RADIUS_M: f64 = 4.25;
 pub const TABLE1_IMPLIED_WEIGHT_N: f64 = 24.83;
 
 /// Physical estimate of the surface weight of one boulder of a self-gravitating aggregate.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct AggregateWeight {
     /// Number of boulders.
     pub n_boulders: f64,

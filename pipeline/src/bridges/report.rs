@@ -3,7 +3,6 @@
 use super::values::{BridgesValues, GravityQuantity, RunStats};
 use crate::report::format::{json_num, json_text, sample_text, sig};
 use anyhow::Result;
-use serde_json::Value;
 use std::fmt::Write;
 
 /// The paper's mean projection of tensile forces on the pull axis, (3/π) sin(π/3) (§4.3): the
@@ -15,7 +14,7 @@ pub(crate) fn paper_cone_projection() -> f64 {
 pub(crate) fn bridges_section(
     md: &mut String,
     b: &BridgesValues,
-    strength: Option<&Value>,
+    strength: Option<&crate::size_strength::StrengthValues>,
 ) -> Result<()> {
     writeln!(
         md,
@@ -150,10 +149,7 @@ pub(crate) fn bridges_section(
         "| s_yy = measured factors × ideal law [N/m] | {} | 1.56e-4 |",
         ms(&pool.s_yy_product_n_per_m)
     )?;
-    if let Some(c) = strength
-        .and_then(|s| s.pointer("/correction/corrected_s_n_per_m"))
-        .and_then(Value::as_f64)
-    {
+    if let Some(c) = strength.map(|s| s.correction.corrected_s_n_per_m) {
         writeln!(md, "\nThe paper's own arithmetic: its stated factors × its ideal law give {} N/m, not 1.56e-4; {} / π = {}, so the printed coefficient divides by a circular cross-section π r_b² where Eq. 3 uses r_b². The measured product above uses Eq. 3's r_b² (the stage `strength` shows the same).\n", sig(c), sig(c), sig(c / std::f64::consts::PI))?;
     }
 

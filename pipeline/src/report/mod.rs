@@ -357,7 +357,12 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
 
     if let Some(bytes) = input.upstream_file("bridges", "values.json").ok() {
         let b = report_values("bridges", bytes)?;
-        bridges_section(&mut md, &b, values("strength").as_ref())?;
+        let strength = input
+            .upstream_file("strength", "values.json")
+            .ok()
+            .map(|bytes| report_values("strength", bytes))
+            .transpose()?;
+        bridges_section(&mut md, &b, strength.as_ref())?;
     }
     if let Some(bytes) = input.upstream_file("protocol", "values.json").ok() {
         let pr = report_values("protocol", bytes)?;
