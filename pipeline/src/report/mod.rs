@@ -11,6 +11,7 @@ mod html;
 mod summary;
 pub mod terms;
 
+use crate::bridges::config::GrainCounts;
 use crate::bridges::report::bridges_section;
 use crate::config::Config;
 use crate::output::report_values;
@@ -21,31 +22,85 @@ use crate::rubble_pile::report::rubble_pile_section;
 use anyhow::{bail, Result};
 use expected::*;
 use rubble_dag::{Outputs, StageInput};
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write;
-use terms::{terms_params, terms_section};
+use terms::{terms_params, terms_section, TermsParams};
+
+/// What the report reads of the config: the paper's values and what each profile ran.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ReportParams {
+    pub expected: ExpectedFile,
+    pub profile: String,
+    pub bridges_enabled: bool,
+    pub bridges: BridgeRun,
+    pub rubble_pile: PileRun,
+    pub terms: TermsParams,
+    pub pond: PondRun,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct BridgeRun {
+    pub fidelity: GrainCounts,
+    pub seeds: Vec<u64>,
+    pub quick_grains_per_layer: usize,
+    pub steps_per_contact: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PileRun {
+    pub enabled: bool,
+    pub seeds: Vec<u64>,
+    pub n_boulders: usize,
+    pub steps_per_contact: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PondRun {
+    pub enabled: bool,
+    pub seeds: Vec<u64>,
+    pub d_min_m: f64,
+    pub d_max_m: f64,
+    pub steps_per_contact: f64,
+}
 
 pub fn params(config: &Config) -> Value {
     // A broken expected file must fail the report stage (with the message), not the whole DAG.
     match load_expected(config) {
-        Ok(e) => {
+        Ok(expected) => {
             let b = &config.profile.bridges;
-            json!({"expected": e, "profile": config.profile_name,
-                   "bridges_enabled": b.enabled,
-                   "bridges": {"fidelity": b.fidelity, "seeds": b.seeds,
-                               "quick_grains_per_layer": b.quick_grains_per_layer,
-                               "steps_per_contact": b.contact.steps_per_contact},
-                   "rubble_pile": {"enabled": config.profile.rubble_pile.enabled,
-                                   "seeds": config.profile.rubble_pile.seeds,
-                                   "n_boulders": config.profile.rubble_pile.aggregate.n_boulders,
-                                   "steps_per_contact": config.profile.rubble_pile.contact.steps_per_contact},
-                   "terms": terms_params(config),
-                   "pond": {"enabled": config.profile.pond.enabled,
-                            "seeds": config.profile.pond.seeds,
-                            "d_min_m": config.profile.pond.spec.d_min_m,
-                            "d_max_m": config.profile.pond.spec.d_max_m,
-                            "steps_per_contact": config.profile.pond.contact.steps_per_contact}})
+            let rp = &config.profile.rubble_pile;
+            let pond = &config.profile.pond;
+            crate::output::to_json(&ReportParams {
+                expected,
+                profile: config.profile_name.clone(),
+                bridges_enabled: b.enabled,
+                bridges: BridgeRun {
+                    fidelity: b.fidelity,
+                    seeds: b.seeds.clone(),
+                    quick_grains_per_layer: b.quick_grains_per_layer,
+                    steps_per_contact: b.contact.steps_per_contact,
+                },
+                rubble_pile: PileRun {
+                    enabled: rp.enabled,
+                    seeds: rp.seeds.clone(),
+                    n_boulders: rp.aggregate.n_boulders,
+                    steps_per_contact: rp.contact.steps_per_contact,
+                },
+                terms: terms_params(config),
+                pond: PondRun {
+                    enabled: pond.enabled,
+                    seeds: pond.seeds.clone(),
+                    d_min_m: pond.spec.d_min_m,
+                    d_max_m: pond.spec.d_max_m,
+                    steps_per_contact: pond.contact.steps_per_contact,
+                },
+            })
         }
         Err(e) => json!({"error": format!("{e:#}")}),
     }
@@ -55,8 +110,9 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     if let Some(err) = input.params.get("error").and_then(Value::as_str) {
         bail!("{err}");
     }
-    let file: ExpectedFile = serde_json::from_value(input.params["expected"].clone())?;
-    let profile = input.params["profile"].as_str().unwrap_or("?");
+    let rp: ReportParams = input.params()?;
+    let file = &rp.expected;
+    let profile = rp.profile.as_str();
     let values = |stage: &str| -> Option<Value> {
         input
             .upstream
@@ -69,46 +125,43 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     writeln!(md, "# Replication report: Sánchez & Scheeres (2014)\n")?;
     writeln!(md, "Generated by `rubble run` (profile `{profile}`). Analytic stages do not depend on the profile; simulation stages say which profile produced them. Every number the paper prints is set beside its reproduction by one rule (above the table); `MISMATCH` rows stay visible with their explanation.\n")?;
     let summary_at = md.len();
-    let bridges_run = input.params["bridges_enabled"].as_bool() == Some(true);
-    let bp = &input.params["bridges"];
-    let grains = if bp["fidelity"] == "paper" {
+    let bridges_run = rp.bridges_enabled;
+    let bp = &rp.bridges;
+    let paper_bridges = bp.fidelity == GrainCounts::Paper;
+    let grains = if paper_bridges {
         "paper grain counts".to_string()
     } else {
-        format!(
-            "{} grains per layer (reduced)",
-            bp["quick_grains_per_layer"]
-        )
+        format!("{} grains per layer (reduced)", bp.quick_grains_per_layer)
     };
     let sim_source = format!(
         "sim: {profile} profile, {grains}, {} seed(s), dt = t_c/{}",
-        bp["seeds"].as_array().map_or(0, Vec::len),
-        bp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
+        bp.seeds.len(),
+        bp.steps_per_contact
     );
-    let rpp = &input.params["rubble_pile"];
-    let rp_run = rpp["enabled"].as_bool() == Some(true);
+    let rpp = &rp.rubble_pile;
+    let rp_run = rpp.enabled;
     let rp_source = format!(
         "sim: {profile} profile, {} boulders, {} aggregate(s), dt = t_c/{}",
-        rpp["n_boulders"],
-        rpp["seeds"].as_array().map_or(0, Vec::len),
-        rpp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
+        rpp.n_boulders,
+        rpp.seeds.len(),
+        rpp.steps_per_contact
     );
-    let pp = &input.params["pond"];
-    let pond_run = pp["enabled"].as_bool() == Some(true);
-    let pond_paper_grains =
-        pp["d_min_m"].as_f64() == Some(0.02) && pp["d_max_m"].as_f64() == Some(0.03);
+    let pp = &rp.pond;
+    let pond_run = pp.enabled;
+    let pond_paper_grains = pp.d_min_m == 0.02 && pp.d_max_m == 0.03;
     let pond_source = format!(
         "sim: {profile} profile, {}–{} cm grains, {} seed(s), dt = t_c/{}",
-        pp["d_min_m"].as_f64().unwrap_or(f64::NAN) * 100.0,
-        pp["d_max_m"].as_f64().unwrap_or(f64::NAN) * 100.0,
-        pp["seeds"].as_array().map_or(0, Vec::len),
-        pp["steps_per_contact"].as_f64().unwrap_or(f64::NAN)
+        pp.d_min_m * 100.0,
+        pp.d_max_m * 100.0,
+        pp.seeds.len(),
+        pp.steps_per_contact
     );
     // The sources of this profile that are not the paper's fidelity (each has a banner below).
     let mut reduced_sources: Vec<&str> = vec![];
-    if bp["fidelity"] != "paper" {
+    if !paper_bridges {
         reduced_sources.push(sim_source.as_str());
     }
-    if rpp["n_boulders"].as_u64() != Some(2000) {
+    if rpp.n_boulders != 2000 {
         reduced_sources.push(rp_source.as_str());
     }
     if !pond_paper_grains {
@@ -130,12 +183,12 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     }
     if !rp_run {
         writeln!(md, "> **Rubble-pile simulations (§4.4.2, Fig. 11) were not run in this profile** (`rubble_pile.enabled = false`). Their rows show `not run`.\n")?;
-    } else if rpp["n_boulders"].as_u64() != Some(2000) {
+    } else if rpp.n_boulders != 2000 {
         writeln!(md, "> Rubble-pile numbers here come from **{rp_source}**, not the paper's 2000 boulders: they exercise every stage and figure, and their differences from the paper are not a replication result.\n")?;
     }
     if !bridges_run {
         writeln!(md, "> **Granular-bridge simulations (§4, Figs. 3–8) were not run in this profile** (`bridges.enabled = false` in configs/profiles/{profile}.toml, which says why). Their rows show `not run`.\n")?;
-    } else if bp["fidelity"] != "paper" {
+    } else if !paper_bridges {
         writeln!(md, "> Granular-bridge numbers here come from the **reduced-fidelity `{profile}` profile** ({}): they exercise every stage and figure, but bridges of this size are not the paper's, so their differences from the paper are not a replication result. `make paper` runs the paper's grain counts.\n", sim_source)?;
     }
     if bridges_run && !input.upstream.contains_key("bridges") {
@@ -366,7 +419,7 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
     }
     if let Some(bytes) = input.upstream_file("protocol", "values.json").ok() {
         let pr = report_values("protocol", bytes)?;
-        protocol_section(&mut md, &pr, &file, &sim_source, bp["fidelity"] == "paper")?;
+        protocol_section(&mut md, &pr, file, &sim_source, paper_bridges)?;
     }
     if let Some(bytes) = input.upstream_file("settle_length", "values.json").ok() {
         let sl = report_values("settle_length", bytes)?;
@@ -383,7 +436,7 @@ pub fn report(input: &StageInput) -> Result<Outputs> {
             )?;
         }
     }
-    terms_section(&mut md, &input.params["terms"])?;
+    terms_section(&mut md, &rp.terms)?;
     if let Some(bytes) = input.upstream_file("pond", "values.json").ok() {
         let r = report_values("pond", bytes)?;
         pond_section(&mut md, &r, &pond_source)?;
