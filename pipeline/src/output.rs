@@ -114,3 +114,64 @@ pub struct FiguresConfig {
     pub height_px: u32,
     pub damping_times_gyr: Vec<f64>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct V {
+        a: f64,
+        b: Vec<f64>,
+        c: Option<f64>,
+    }
+
+    fn written(v: Value) -> Vec<u8> {
+        json_output(v)["values.json"].clone()
+    }
+
+    #[test]
+    fn a_stage_output_reads_through_its_type_only_when_it_round_trips() {
+        let ok = written(serde_json::json!({"a": 1.5, "b": [1.0], "c": null}));
+        let v: V = parse_values("s", &ok).unwrap();
+        assert_eq!(values_output(&v)["values.json"], ok);
+        // A renamed key, a missing one, another kind: refused, naming the stage.
+        for bad in [
+            serde_json::json!({"a": 1.5, "b": [1.0], "c": null, "renamed": 1}),
+            serde_json::json!({"a": 1.5, "c": null}),
+            serde_json::json!({"a": "1.5", "b": [1.0], "c": null}),
+        ] {
+            let e = parse_values::<V>("stage_x", &written(bad)).unwrap_err();
+            assert!(format!("{e:#}").contains("stage_x"), "{e:#}");
+        }
+        // The same keys, but bytes the type would not write (an integer where it writes 1.0):
+        // the round trip catches it.
+        let e = parse_values::<V>(
+            "s",
+            &written(serde_json::json!({"a": 1, "b": [], "c": null})),
+        )
+        .unwrap_err();
+        assert!(format!("{e:#}").contains("round-trip"), "{e:#}");
+    }
+
+    #[test]
+    fn the_report_reads_a_pinned_record_with_its_stand_ins_but_no_unknown_key() {
+        let record = serde_json::to_vec(&serde_json::json!(
+            {"a": 1.5, "b": {"#len": 61, "#sha256": "00"}, "c": 2.0}
+        ))
+        .unwrap();
+        let v: V = report_values("s", &record).unwrap();
+        assert_eq!(
+            v,
+            V {
+                a: 1.5,
+                b: vec![],
+                c: Some(2.0)
+            }
+        );
+        let renamed =
+            serde_json::to_vec(&serde_json::json!({"a": 1.5, "bb": [], "c": 2.0})).unwrap();
+        assert!(report_values::<V>("s", &renamed).is_err());
+    }
+}
