@@ -3,7 +3,7 @@
 
 use super::runs::{Run, Variant};
 use super::values::*;
-use crate::output::values_output;
+use crate::output::{upstream_values, values_output};
 use crate::stats::Sample;
 use anyhow::{bail, Context, Result};
 use rubble_dag::{Outputs, StageInput};
@@ -80,7 +80,9 @@ pub(crate) fn variant_summaries(
 /// recorded beside it (its `summary.profile.radius_m` and `summary.yield_stress_pa` are the
 /// narrowest slab's, a shape diagnostic).
 pub(crate) fn pull_values(input: &StageInput, pull_id: &str) -> Result<Value> {
-    let mut v: Value = input.upstream_json(pull_id, "values.json")?;
+    // Read through its type first: a pull whose values do not round-trip is refused here.
+    let typed: PullValues = upstream_values(input, pull_id)?;
+    let mut v: Value = serde_json::to_value(&typed)?;
     let num = |v: &Value, ptr: &str| v.pointer(ptr).and_then(Value::as_f64);
     let slabs = v
         .pointer("/summary/profile/slabs")

@@ -1,7 +1,7 @@
 //! The stage functions of this section (registered in `mod.rs`).
 
 use crate::checkpoint::StageCheckpoints;
-use crate::output::json_output;
+use crate::output::{json_output, values_output};
 use anyhow::{Context, Result};
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::bridge::{
@@ -190,16 +190,16 @@ pub(crate) fn pull_stage(input: &StageInput) -> Result<Outputs> {
         },
     )?;
     let summary = summarize(&state, &rec, &p.analysis)?;
-    let mut out = json_output(json!({
-        "settled": state.report.settled,
-        "settle_reason": state.report.reason,
-        "settle_time_s": state.report.time_s,
-        "n_grains": state.n_grains(),
-        "mean_grain_radius_m": state.mean_grain_radius_m(),
-        "apart": rec.apart,
-        "stop_reason": rec.stop_reason,
-        "summary": summary,
-    }));
+    let mut out = values_output(&super::values::PullValues {
+        settled: state.report.settled,
+        settle_reason: state.report.reason.clone(),
+        settle_time_s: state.report.time_s,
+        n_grains: state.n_grains(),
+        mean_grain_radius_m: state.mean_grain_radius_m(),
+        apart: rec.apart,
+        stop_reason: rec.stop_reason.clone(),
+        summary,
+    });
     for snap in &rec.snapshots {
         let mut vtk = Vec::new();
         snap.write_vtk_to(&mut vtk, &rec.radius)?;

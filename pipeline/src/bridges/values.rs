@@ -221,3 +221,20 @@ pub(crate) struct PreparationCheckValues {
     pub settled_cohesive: RunStats,
     pub settled_dry: RunStats,
 }
+
+/// `pull.<run>`: one settled bridge pulled apart. Its summary keeps NaN where a run could not
+/// measure a quantity (JSON null). Readers take it through
+/// [`super::aggregate::pull_values`], which adds the mid-plane section.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PullValues {
+    pub settled: bool,
+    pub settle_reason: String,
+    pub settle_time_s: f64,
+    pub n_grains: usize,
+    pub mean_grain_radius_m: f64,
+    /// Whether the boulders ended apart (false: still connected at the box's image limit).
+    pub apart: bool,
+    pub stop_reason: String,
+    pub summary: rubble_experiments::bridge::BridgeSummary,
+}

@@ -40,10 +40,13 @@ pub struct Onset {
     /// Sample index.
     pub index: usize,
     /// Time \[s\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub t_s: f64,
     /// Δf there \[N\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub delta_f_n: f64,
     /// Threshold used \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub threshold_m: f64,
 }
 
@@ -141,10 +144,13 @@ pub fn max_load_step_mean(
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LineFit {
     /// Slope.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub slope: f64,
     /// Intercept.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub intercept: f64,
     /// Coefficient of determination.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub r2: f64,
     /// Points used.
     pub n: usize,
@@ -271,17 +277,23 @@ impl ProfileSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SlabProfile {
     /// Slab centre along the axis \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub z_m: f64,
     /// Solid fraction per annulus (grain volume over the volume not occupied by boulders).
+    #[serde(deserialize_with = "crate::json_nan::f64s_or_nan")]
     pub phi: Vec<f64>,
     /// Solid fraction of the central cylinder.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub phi_centre: f64,
     /// Radius where φ first falls below half of `phi_centre` (linear interpolation between
     /// annulus mid-radii) \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub outer_radius_m: f64,
     /// Boulder cross-section radius at the slab centre (0 in the gap) \[m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub inner_radius_m: f64,
     /// Grain-filled cross-section π (outer² − inner²) \[m²\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub area_m2: f64,
 }
 
@@ -294,10 +306,13 @@ pub struct BridgeProfile {
     pub narrowest: usize,
     /// Half-density radius of the narrowest slab \[m\]: a shape diagnostic. The bridge radius is
     /// the mid-plane's ([`BridgeSection`]).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub radius_m: f64,
     /// Area of the narrowest slab \[m²\] (a diagnostic, as `radius_m`).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub area_m2: f64,
     /// Packing fraction at the centre (mid-plane slab, central cylinder).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub centre_packing_fraction: f64,
 }
 
@@ -543,14 +558,19 @@ pub fn bridge_profile(
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CorrectionFactors {
     /// Fraction of all contacts (grain–grain and grain–boulder) in tension (paper ≈ 0.6).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub tension_fraction: f64,
     /// Mean |cos θ| of tensile grain–grain contacts to the pull axis, all angles.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub mean_abs_cos: f64,
     /// Same within 60° of the axis (the paper's selection; paper value (3/π) sin(π/3) = 0.827).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub cone_mean_abs_cos: f64,
     /// Mean net tensile grain–grain force over A_h C_s r̄/2 (paper 1/11.25 = 0.0889).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub tension_force_ratio: f64,
     /// Coordination number C#.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub coordination: f64,
 }
 

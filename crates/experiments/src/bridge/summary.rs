@@ -42,19 +42,23 @@ pub struct BridgeSummary {
     /// Time of the yield point \[s\].
     pub yield_t_s: Option<f64>,
     /// Largest load-step mean of the bridge tension \[N\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub max_tension_n: f64,
     /// Largest Δf while the bridge still connected the boulders \[N\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub max_connected_delta_f_n: f64,
     /// Shape of the settled bridge.
     pub profile: BridgeProfile,
     /// Max tension / the narrowest slab's area \[Pa\]. Kept as the run recorded it; the yield
     /// stress of the report is [`BridgeSection`]'s, over the mid-plane section.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub yield_stress_pa: f64,
     /// The same bridge read the other ways the paper's text allows.
     pub yield_readings: YieldReadings,
     /// Correction factors at the yield point (cohesive runs).
     pub factors: Option<CorrectionFactors>,
     /// s_yy = yield stress × r̄ \[N/m\].
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub s_yy_direct_n_m: f64,
     /// s_yy = ideal law (measured C#, φ) × measured factors \[N/m\].
     pub s_yy_product_n_m: Option<f64>,
@@ -70,6 +74,7 @@ pub struct BridgeSummary {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct YieldReadings {
     /// Largest tension / narrowest section \[Pa\] (= `yield_stress_pa`).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub tension_over_section_pa: f64,
     /// Δf at the end of proportionality / narrowest section \[Pa\] (None without a linear part).
     pub delta_f_over_section_pa: Option<f64>,
