@@ -3,7 +3,7 @@
 use super::values::*;
 use crate::bridges::values::BridgesValues;
 use crate::checkpoint::StageCheckpoints;
-use crate::output::{json_output, upstream_values, values_output};
+use crate::output::{upstream_values, values_output};
 use crate::stats::Sample;
 use anyhow::{Context, Result};
 use glam::DVec3;
@@ -103,21 +103,21 @@ pub(crate) fn settle_stage(input: &StageInput) -> Result<Outputs> {
             r.time_s, r.energy_ratio
         ));
     }
-    let mut out = json_output(json!({
-        "settled": r.settled,
-        "reason": r.reason,
-        "n_filled": r.n_filled,
-        "n_grains": r.n_grains,
-        "skim_time_s": r.skim_time_s,
-        "time_s": r.time_s,
-        "steps": r.steps,
-        "dt_s": s.dt_s,
-        "energy_ratio": r.energy_ratio,
-        "stats": r.stats,
-        "boulder_weight_n": spec.boulder_weight_n(),
-        "single_bond_n": spec.single_bond_n(p.contact.hamaker_n_m),
-        "mean_grain_radius_m": spec.mean_grain_radius_m(),
-    }));
+    let mut out = values_output(&PondSettleValues {
+        settled: r.settled,
+        reason: r.reason.clone(),
+        n_filled: r.n_filled,
+        n_grains: r.n_grains,
+        skim_time_s: r.skim_time_s,
+        time_s: r.time_s,
+        steps: r.steps,
+        dt_s: s.dt_s,
+        energy_ratio: r.energy_ratio,
+        stats: r.stats.clone(),
+        boulder_weight_n: spec.boulder_weight_n(),
+        single_bond_n: spec.single_bond_n(p.contact.hamaker_n_m),
+        mean_grain_radius_m: spec.mean_grain_radius_m(),
+    });
     out.insert("state.json".into(), serde_json::to_vec(&s)?);
     out.insert("pond.vtk".into(), vtk(&s.pos, &s.radius));
     Ok(out)
@@ -171,21 +171,21 @@ pub(crate) fn pull_stage(input: &StageInput) -> Result<Outputs> {
             .progress
             .warn(format!("the boulder is NOT out: {}", rec.stop_reason));
     }
-    let mut out = json_output(json!({
-        "rate_factor": p.rate_factor,
-        "efold_s": options.efold_s,
-        "weight_n": rec.weight_n,
-        "start_n": rec.start_n,
-        "max_tension_n": rec.max_tension_n,
-        "max_tension_at": rec.max_tension_at,
-        "onset": rec.onset,
-        "onset_delta_f_n": rec.onset.map(|o| o.delta_f_n),
-        "grains_lifted": rec.grains_lifted,
-        "out": rec.out,
-        "stop_reason": rec.stop_reason,
-        "end_time_s": rec.end_time_s,
-        "settled_pond": state.report.settled,
-    }));
+    let mut out = values_output(&PondPullValues {
+        rate_factor: p.rate_factor,
+        efold_s: options.efold_s,
+        weight_n: rec.weight_n,
+        start_n: rec.start_n,
+        max_tension_n: rec.max_tension_n,
+        max_tension_at: rec.max_tension_at,
+        onset: rec.onset,
+        onset_delta_f_n: rec.onset.map(|o| o.delta_f_n),
+        grains_lifted: rec.grains_lifted,
+        out: rec.out,
+        stop_reason: rec.stop_reason.clone(),
+        end_time_s: rec.end_time_s,
+        settled_pond: state.report.settled,
+    });
     let mut csv = String::from(
         "t_s,delta_f_n,regolith_tension_n,rise_m,boulder_tension_contacts,boulder_compression_contacts,grain_tension_contacts,kinetic_energy_j\n",
     );
@@ -262,21 +262,25 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     }
     let p: P = input.params()?;
     let pull_values =
-        |r: f64, s: u64, f: f64| input.upstream_json::<Value>(&pull_id(r, s, f), "values.json");
+        |r: f64, s: u64, f: f64| upstream_values::<PondPullValues>(input, &pull_id(r, s, f));
     let col = |vs: &[Value], ptr: &str| -> Vec<f64> {
         vs.iter()
             .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
             .collect()
     };
+    // Over the pulls that measured it (a NaN is JSON null, which the old reading skipped too).
+    let of = |vs: &[PondPullValues], f: fn(&PondPullValues) -> Option<f64>| -> Vec<f64> {
+        vs.iter().filter_map(f).filter(|x| x.is_finite()).collect()
+    };
     let mut containers = vec![];
     let mut base_onset = vec![];
     for (k, &r) in p.container_radii_m.iter().enumerate() {
         let seeds = seeds_of(&p.seeds, p.check_seeds.as_deref(), k);
-        let vs: Vec<Value> = seeds
+        let vs: Vec<PondPullValues> = seeds
             .iter()
             .map(|&s| pull_values(r, s, 1.0))
             .collect::<Result<_>>()?;
-        let onset = col(&vs, "/onset_delta_f_n");
+        let onset = of(&vs, |v| v.onset_delta_f_n);
         #[derive(Deserialize)]
         struct Samples {
             samples: Vec<PullSample>,
@@ -296,10 +300,10 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
         containers.push(Container {
             radius_m: r,
             onset_delta_f_n: Sample::of(&onset),
-            max_tension_n: Sample::of(&col(&vs, "/max_tension_n")),
-            grains_lifted: Sample::of(&col(&vs, "/grains_lifted")),
-            all_out: vs.iter().all(|v| v["out"] == json!(true)),
-            all_settled: vs.iter().all(|v| v["settled_pond"] == json!(true)),
+            max_tension_n: Sample::of(&of(&vs, |v| Some(v.max_tension_n))),
+            grains_lifted: Sample::of(&of(&vs, |v| Some(v.grains_lifted as f64))),
+            all_out: vs.iter().all(|v| v.out),
+            all_settled: vs.iter().all(|v| v.settled_pond),
             onsets_found: onset.len(),
             zero_pull: ZeroPull {
                 max_regolith_tension_n: Sample::of(&col(&holds, "/max_regolith_tension_n")),
@@ -366,11 +370,12 @@ pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
     let rate = if p.rate_check_factor != 1.0 {
         let a = pull_values(r0, p.seeds[0], 1.0)?;
         let b = pull_values(r0, p.seeds[0], p.rate_check_factor)?;
-        let (oa, ob) = (a["onset_delta_f_n"].as_f64(), b["onset_delta_f_n"].as_f64());
+        let fin = |x: Option<f64>| x.filter(|x| x.is_finite());
+        let (oa, ob) = (fin(a.onset_delta_f_n), fin(b.onset_delta_f_n));
         Some(RateCheck {
             factor: p.rate_check_factor,
             onset_delta_f_n: [oa, ob],
-            max_tension_n: [a["max_tension_n"].as_f64(), b["max_tension_n"].as_f64()],
+            max_tension_n: [fin(Some(a.max_tension_n)), fin(Some(b.max_tension_n))],
             relative_change: match (oa, ob) {
                 (Some(x), Some(y)) if x != 0.0 => Some((y - x) / x.abs()),
                 _ => None,

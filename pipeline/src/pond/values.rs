@@ -83,3 +83,56 @@ pub(crate) struct EffectiveAreaModel {
     pub our_s_yy_n_per_m: Option<f64>,
     pub force_our_s_yy_n: Option<f64>,
 }
+
+/// `pond_settle.<container>.<seed>`: the pond filled and settled around its boulder.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PondSettleValues {
+    pub settled: bool,
+    pub reason: String,
+    pub n_filled: usize,
+    pub n_grains: usize,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub skim_time_s: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub time_s: f64,
+    pub steps: u64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub dt_s: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub energy_ratio: f64,
+    pub stats: rubble_experiments::pond::PondStats,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub boulder_weight_n: f64,
+    /// One grain–boulder bond's van der Waals force [N].
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub single_bond_n: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub mean_grain_radius_m: f64,
+}
+
+/// `pond_pull.<container>.<seed>[.tau<f>]`: the boulder pulled out.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PondPullValues {
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub rate_factor: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub efold_s: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub weight_n: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub start_n: f64,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub max_tension_n: f64,
+    pub max_tension_at: rubble_experiments::pond::Crossing,
+    /// Where the boulder had risen half a smallest grain (None: it never did).
+    pub onset: Option<rubble_experiments::pond::Crossing>,
+    pub onset_delta_f_n: Option<f64>,
+    pub grains_lifted: usize,
+    pub out: bool,
+    pub stop_reason: String,
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64_or_nan")]
+    pub end_time_s: f64,
+    pub settled_pond: bool,
+}

@@ -93,24 +93,33 @@ impl PrepareOptions {
 /// The pond's state at the end of a phase.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PondStats {
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub time_s: f64,
     /// Boulder centre height over the rim plane \[m\] (< 0: it sank).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub boulder_z_m: f64,
     /// Vertical force of the grains on the boulder \[N\] (≈ W while it rests loaded).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub boulder_contact_force_z_n: f64,
     /// Grain–boulder contacts, and the largest and mean overlap of those contacts over the
     /// grain's radius (the stiffness check).
     pub boulder_contacts: usize,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub boulder_overlap_max_over_r: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub boulder_overlap_mean_over_r: f64,
     /// Largest overlap over the smaller radius of any contact.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub overlap_max_over_r: f64,
     /// (2 N_gg + N_gb) / N_grains.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub coordination: f64,
     /// Solid fraction of the pond: volume of the grains whose centres lie in the bowl over
     /// the bowl's volume less the boulder's lower half.
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub packing: f64,
     /// Highest grain top above the rim plane \[m\] (the surface's roughness).
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub highest_grain_top_m: f64,
 }
 

@@ -125,8 +125,11 @@ pub struct PullSample {
 /// Where Δf reached a criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Crossing {
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub t_s: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub delta_f_n: f64,
+    #[serde(deserialize_with = "crate::json_nan::f64_or_nan")]
     pub rise_m: f64,
 }
 
