@@ -35,18 +35,15 @@ pub mod report;
 pub mod values;
 use values::*;
 
-/// The bridge's headline numbers: (name, where in the pull's `values.json`).
-pub(crate) const BRIDGE_QUANTITIES: [(&str, &str); 7] = [
-    ("yield_stress_pa", "/summary/section/yield_stress_pa"),
-    ("onset_delta_f_n", "/summary/onset/delta_f_n"),
-    ("linear_slope_n_per_m", "/summary/linear/fit/slope"),
-    (
-        "tension_fraction_at_yield",
-        "/summary/factors/tension_fraction",
-    ),
-    ("bridge_radius_m", "/summary/section/radius_m"),
-    ("max_tension_n", "/summary/max_tension_n"),
-    ("settle_time_s", "/settle_time_s"),
+/// The bridge's headline numbers, by [`crate::bridges::values::RunStats`]' names.
+pub(crate) const BRIDGE_QUANTITIES: [&str; 7] = [
+    "yield_stress_pa",
+    "onset_delta_f_n",
+    "linear_slope_n_per_m",
+    "tension_fraction_at_yield",
+    "bridge_radius_m",
+    "max_tension_n",
+    "settle_time_s",
 ];
 
 /// The aggregate's headline numbers: (name, which output, where in it).
@@ -762,17 +759,14 @@ pub(crate) struct SizeParams {
 /// A run's headline numbers (null where it could not measure one).
 pub(crate) fn quantities(input: &StageInput, r: &AccRun, bridge: bool) -> Result<Quantities> {
     let prep: Value = input.upstream_json(&r.prep, "values.json")?;
-    let run: Value = if bridge {
-        crate::bridges::aggregate::pull_values(input, &r.run)?
-    } else {
-        input.upstream_json(&r.run, "values.json")?
-    };
     let mut q = BTreeMap::new();
     if bridge {
-        for (name, ptr) in BRIDGE_QUANTITIES {
-            q.insert(name.to_string(), run.pointer(ptr).and_then(Value::as_f64));
+        let pull = crate::bridges::aggregate::pull_values(input, &r.run)?;
+        for name in BRIDGE_QUANTITIES {
+            q.insert(name.to_string(), pull.quantity(name));
         }
     } else {
+        let run: Value = input.upstream_json(&r.run, "values.json")?;
         for (name, which, ptr) in PILE_QUANTITIES {
             let v = match which {
                 Prep::Prep => &prep,

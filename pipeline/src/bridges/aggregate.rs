@@ -5,12 +5,10 @@ use super::runs::{Run, Variant};
 use super::values::*;
 use crate::output::{upstream_values, values_output};
 use crate::stats::Sample;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use rubble_dag::{Outputs, StageInput};
-use rubble_experiments::bridge::analysis::mid_plane_index;
 use rubble_experiments::bridge::BridgeSection;
 use serde::Deserialize;
-use serde_json::Value;
 use std::collections::BTreeMap;
 
 #[derive(Deserialize)]
@@ -45,15 +43,14 @@ pub(crate) const GRAVITY_CHECK_QUANTITIES: [&str; 7] = [
     "centre_packing_fraction",
 ];
 
-/// The pull stage's `values.json` for every seed of (system, cs, cohesive). Read as JSON, not as
-/// `BridgeSummary`: quantities a run could not measure are NaN there and null here.
+/// Every seed's pull of (system, cs, cohesive).
 pub(crate) fn summaries(
     input: &StageInput,
     system: &str,
     cs: f64,
     cohesive: bool,
     seeds: &[u64],
-) -> Result<Vec<Value>> {
+) -> Result<Vec<Pull>> {
     variant_summaries(input, system, cs, cohesive, seeds, Variant::Base)
 }
 
@@ -64,7 +61,7 @@ pub(crate) fn variant_summaries(
     cohesive: bool,
     seeds: &[u64],
     variant: Variant,
-) -> Result<Vec<Value>> {
+) -> Result<Vec<Pull>> {
     seeds
         .iter()
         .map(|&seed| {
@@ -74,45 +71,38 @@ pub(crate) fn variant_summaries(
         .collect()
 }
 
-/// A bridge pull's `values.json` with its section added as `summary.section`
-/// ([`BridgeSection`]: the mid-plane's radius, area and stresses). Every reader of a pull's
-/// bridge radius or stress goes through here, so each has one definition whatever the run
-/// recorded beside it (its `summary.profile.radius_m` and `summary.yield_stress_pa` are the
-/// narrowest slab's, a shape diagnostic).
-pub(crate) fn pull_values(input: &StageInput, pull_id: &str) -> Result<Value> {
-    // Read through its type first: a pull whose values do not round-trip is refused here.
-    let typed: PullValues = upstream_values(input, pull_id)?;
-    let mut v: Value = serde_json::to_value(&typed)?;
-    let num = |v: &Value, ptr: &str| v.pointer(ptr).and_then(Value::as_f64);
-    let slabs = v
-        .pointer("/summary/profile/slabs")
-        .and_then(Value::as_array)
-        .filter(|a| !a.is_empty())
-        .with_context(|| format!("{pull_id}: values.json has no summary.profile.slabs"))?;
-    let mid = &slabs[mid_plane_index(slabs.len())];
-    let section = BridgeSection::new(
-        num(mid, "/outer_radius_m").unwrap_or(f64::NAN),
-        num(mid, "/area_m2").unwrap_or(f64::NAN),
-        num(&v, "/summary/max_tension_n").unwrap_or(f64::NAN),
-        num(&v, "/summary/yield_delta_f_n"),
-        num(&v, "/mean_grain_radius_m").unwrap_or(f64::NAN),
+/// A bridge pull's values with its mid-plane section ([`BridgeSection`]: its radius, area and
+/// stresses). Every reader of a pull's bridge radius or stress goes through here, so each has
+/// one definition whatever the run recorded beside it (its `summary.profile.radius_m` and
+/// `summary.yield_stress_pa` are the narrowest slab's, a shape diagnostic).
+pub(crate) fn pull_values(input: &StageInput, pull_id: &str) -> Result<Pull> {
+    // Read through its type: a pull whose values do not round-trip is refused here.
+    let values: PullValues = upstream_values(input, pull_id)?;
+    let s = &values.summary;
+    if s.profile.slabs.is_empty() {
+        bail!("{pull_id}: values.json has no summary.profile.slabs");
+    }
+    let section = BridgeSection::of(
+        &s.profile,
+        s.max_tension_n,
+        s.yield_delta_f_n.filter(|f| !f.is_nan()),
+        values.mean_grain_radius_m,
     );
-    v["summary"]["section"] = serde_json::to_value(section)?;
-    Ok(v)
+    Ok(Pull { values, section })
 }
 
-/// Mean ± sd over seeds of every headline quantity of a set of pulls (their `values.json`); runs
-/// that could not measure a quantity are left out of it and its count says so.
-pub(crate) fn describe_runs(rows: &[Value]) -> RunStats {
-    let stat = |ptr: &str| {
+/// Mean ± sd over seeds of every headline quantity of a set of pulls; runs that could not
+/// measure a quantity are left out of it and its count says so.
+pub(crate) fn describe_runs(rows: &[Pull]) -> RunStats {
+    let stat = |name: &str| {
         Sample::of(
             &rows
                 .iter()
-                .filter_map(|v| v["summary"].pointer(ptr).and_then(Value::as_f64))
+                .filter_map(|p| p.quantity(name))
                 .collect::<Vec<_>>(),
         )
     };
-    let s_yy_product = stat("/s_yy_product_n_m");
+    let s_yy_product = stat("s_yy_product_n_per_m");
     // The product in the convention of the paper's printed s_yy: its 1.56e-4 N/m is its own
     // factors' product divided by π (row corrected_s_yy_from_factors), i.e. a force per π r_b²
     // rather than per r_b²; the same π divides ours, so the row compares like with like.
@@ -123,29 +113,24 @@ pub(crate) fn describe_runs(rows: &[Value]) -> RunStats {
         .map(|x| x / std::f64::consts::PI)
         .collect();
     RunStats {
-        yield_stress_pa: stat("/section/yield_stress_pa"),
-        yield_delta_f_over_section_pa: stat("/section/delta_f_over_section_pa"),
-        max_tension_n: stat("/max_tension_n"),
-        max_connected_delta_f_n: stat("/max_connected_delta_f_n"),
-        onset_delta_f_n: stat("/onset/delta_f_n"),
-        linear_slope_n_per_m: stat("/linear/fit/slope"),
-        bridge_radius_m: stat("/section/radius_m"),
-        centre_packing_fraction: stat("/profile/centre_packing_fraction"),
-        tension_fraction_at_yield: stat("/factors/tension_fraction"),
-        cone_mean_abs_cos_at_yield: stat("/factors/cone_mean_abs_cos"),
-        tension_force_ratio_at_yield: stat("/factors/tension_force_ratio"),
-        coordination_at_yield: stat("/factors/coordination"),
-        s_yy_direct_n_per_m: stat("/section/s_yy_direct_n_m"),
+        yield_stress_pa: stat("yield_stress_pa"),
+        yield_delta_f_over_section_pa: stat("yield_delta_f_over_section_pa"),
+        max_tension_n: stat("max_tension_n"),
+        max_connected_delta_f_n: stat("max_connected_delta_f_n"),
+        onset_delta_f_n: stat("onset_delta_f_n"),
+        linear_slope_n_per_m: stat("linear_slope_n_per_m"),
+        bridge_radius_m: stat("bridge_radius_m"),
+        centre_packing_fraction: stat("centre_packing_fraction"),
+        tension_fraction_at_yield: stat("tension_fraction_at_yield"),
+        cone_mean_abs_cos_at_yield: stat("cone_mean_abs_cos_at_yield"),
+        tension_force_ratio_at_yield: stat("tension_force_ratio_at_yield"),
+        coordination_at_yield: stat("coordination_at_yield"),
+        s_yy_direct_n_per_m: stat("s_yy_direct_n_per_m"),
         s_yy_product_n_per_m: s_yy_product,
         s_yy_product_over_pi_n_per_m: Sample::of(&over_pi),
-        settle_time_s: Sample::of(
-            &rows
-                .iter()
-                .filter_map(|v| v["settle_time_s"].as_f64())
-                .collect::<Vec<_>>(),
-        ),
-        all_settled: rows.iter().all(|v| v["settled"].as_bool() == Some(true)),
-        all_apart: rows.iter().all(|v| v["apart"].as_bool() == Some(true)),
+        settle_time_s: stat("settle_time_s"),
+        all_settled: rows.iter().all(|p| p.values.settled),
+        all_apart: rows.iter().all(|p| p.values.apart),
     }
 }
 
@@ -180,11 +165,7 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         let y = Sample::of(
             &rows
                 .iter()
-                .filter_map(|v| {
-                    v["summary"]["section"]["yield_stress_pa"]
-                        .as_f64()
-                        .map(|s| s / cs)
-                })
+                .filter_map(|p| p.quantity("yield_stress_pa").map(|s| s / cs))
                 .collect::<Vec<_>>(),
         );
         by_cs.insert(format!("{cs}"), y.clone());
@@ -199,16 +180,17 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     let (mut sxx, mut sxy) = (0.0, 0.0);
     for s in &b.grain_sweep {
         let rows = summaries(input, s, 1.0, true, &b.seeds)?;
-        for v in &rows {
-            if let (Some(r), Some(y)) = (
-                v["mean_grain_radius_m"].as_f64(),
-                v["summary"]["section"]["yield_stress_pa"].as_f64(),
-            ) {
+        for p in &rows {
+            let r = Some(p.values.mean_grain_radius_m).filter(|r| !r.is_nan());
+            if let (Some(r), Some(y)) = (r, p.quantity("yield_stress_pa")) {
                 sxx += 1.0 / (r * r);
                 sxy += y / r;
             }
         }
-        let r = rows.first().and_then(|v| v["mean_grain_radius_m"].as_f64());
+        let r = rows
+            .first()
+            .map(|p| p.values.mean_grain_radius_m)
+            .filter(|r| !r.is_nan());
         sweep.push(GrainSystem {
             system: s.clone(),
             mean_grain_radius_m: r,

@@ -1,12 +1,13 @@
 //! `fig_bridges`: Figs. 3–8 (Fig. 4 at the paper's scale too), Fig. 3's states as VTK.
 
 use super::runs::{Run, Variant};
+use super::values::Pull;
 use crate::config::Config;
 use anyhow::{Context, Result};
 use rubble_dag::{Outputs, Stage, StageInput};
 use rubble_experiments::bridge::{PullRecord, SettledState};
 use serde::Deserialize;
-use serde_json::{json, Value};
+use serde_json::json;
 
 /// Figure stage over the pull records (and the aggregate): Figs. 3–8.
 pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
@@ -97,7 +98,7 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     }
     let p: P = input.params()?;
     let size = (p.figures.width_px, p.figures.height_px);
-    let record_of = |run: Run| -> Result<(PullRecord, Value)> {
+    let record_of = |run: Run| -> Result<(PullRecord, Pull)> {
         let id = format!("pull.{}", run.id());
         let rec: PullRecord = serde_json::from_slice(input.upstream_file(&id, "record.json")?)
             .with_context(|| format!("{id}: record.json"))?;
@@ -486,9 +487,8 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
     }
 
     // Figs. 7 and 8: normal stress (bridge tension over the mid-plane section) vs separation.
-    let stress_curve = |(r, v): &(PullRecord, Value), scale: f64| -> Vec<(f64, f64)> {
-        let area = v["summary"]["section"]["area_m2"]
-            .as_f64()
+    let stress_curve = |(r, pull): &(PullRecord, Pull), scale: f64| -> Vec<(f64, f64)> {
+        let area = Some(pull.section.area_m2)
             .filter(|a| *a > 0.0)
             .unwrap_or(f64::NAN);
         r.samples
@@ -555,10 +555,10 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
             color,
             dashed: false,
         });
-        if let Some(y) = pull.1["summary"]["section"]["yield_stress_pa"].as_f64() {
+        if let Some(y) = pull.1.quantity("yield_stress_pa") {
             measured.push((s.clone(), (d, y), color));
         }
-        if let Some(ty) = pull.1["summary"]["yield_t_s"].as_f64() {
+        if let Some(ty) = pull.1.values.summary.yield_t_s.filter(|t| !t.is_nan()) {
             if let Some(at) = pull.0.samples.iter().find(|s| s.t_s >= ty) {
                 yield_seps_m.push(at.separation_change_m);
             }

@@ -1,11 +1,10 @@
-//! What the `bridges` stage writes to `values.json`, written and read through these types
-//! ([`crate::output::values_output`], [`crate::output::parse_values`]). A pull's own
-//! `values.json` stays JSON: quantities a run could not measure are NaN in its summary and null
-//! there ([`super::aggregate::pull_values`]).
+//! What the `bridges` stage and its pulls write to `values.json`, written and read through these
+//! types ([`crate::output::values_output`], [`crate::output::parse_values`]). Quantities a pull
+//! could not measure are NaN in its summary and null in the file.
 
 use super::config::LargeGravity;
 use crate::stats::Sample;
-use rubble_experiments::bridge::GravitySettings;
+use rubble_experiments::bridge::{BridgeSection, GravitySettings};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -237,4 +236,46 @@ pub(crate) struct PullValues {
     pub apart: bool,
     pub stop_reason: String,
     pub summary: rubble_experiments::bridge::BridgeSummary,
+}
+
+/// A bridge pull as every reader takes it ([`super::aggregate::pull_values`]): its values and
+/// its mid-plane section, the one definition of its radius and stresses.
+#[derive(Clone, Debug)]
+pub(crate) struct Pull {
+    pub values: PullValues,
+    pub section: BridgeSection,
+}
+
+impl Pull {
+    /// This run's value of one of [`RunStats`]' quantities (named as there); None where the run
+    /// could not measure it.
+    ///
+    /// # Panics
+    /// On a name that is not one of [`RunStats`]' quantities: the names are the code's own.
+    pub fn quantity(&self, name: &str) -> Option<f64> {
+        let s = &self.values.summary;
+        let factor = |f: fn(&rubble_experiments::bridge::analysis::CorrectionFactors) -> f64| {
+            s.factors.as_ref().map(f)
+        };
+        let x = match name {
+            "yield_stress_pa" => Some(self.section.yield_stress_pa),
+            "yield_delta_f_over_section_pa" => self.section.delta_f_over_section_pa,
+            "max_tension_n" => Some(s.max_tension_n),
+            "max_connected_delta_f_n" => Some(s.max_connected_delta_f_n),
+            "onset_delta_f_n" => s.onset.as_ref().map(|o| o.delta_f_n),
+            "linear_slope_n_per_m" => s.linear.as_ref().map(|l| l.fit.slope),
+            "bridge_radius_m" => Some(self.section.radius_m),
+            "centre_packing_fraction" => Some(s.profile.centre_packing_fraction),
+            "tension_fraction_at_yield" => factor(|f| f.tension_fraction),
+            "cone_mean_abs_cos_at_yield" => factor(|f| f.cone_mean_abs_cos),
+            "tension_force_ratio_at_yield" => factor(|f| f.tension_force_ratio),
+            "coordination_at_yield" => factor(|f| f.coordination),
+            "s_yy_direct_n_per_m" => Some(self.section.s_yy_direct_n_m),
+            "s_yy_product_n_per_m" => s.s_yy_product_n_m,
+            "settle_time_s" => Some(self.values.settle_time_s),
+            _ => panic!("{name} is not a bridge run quantity"),
+        };
+        // Read from JSON, an unmeasured quantity is NaN (null in the file), never infinite.
+        x.filter(|v| !v.is_nan())
+    }
 }

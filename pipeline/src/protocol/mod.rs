@@ -9,11 +9,11 @@ pub mod values;
 
 use crate::bridges::aggregate::*;
 use crate::bridges::runs::protocol_runs;
+use crate::bridges::values::Pull;
 use crate::output::values_output;
 use anyhow::Result;
 use rubble_dag::{Outputs, StageInput};
 use serde::Deserialize;
-use serde_json::Value;
 use values::{ProtocolReading, ProtocolValues};
 
 /// The protocol study's table: per reading, mean ± sd over its seeds of every headline quantity
@@ -24,10 +24,10 @@ pub(crate) fn protocol_stage(input: &StageInput) -> Result<Outputs> {
         protocol: crate::protocol::config::ProtocolStudy,
     }
     let p: P = input.params()?;
-    let mut groups: Vec<(String, Vec<String>, Vec<Value>)> = vec![];
+    let mut groups: Vec<(String, Vec<String>, Vec<Pull>)> = vec![];
     for (reading, run) in protocol_runs(&p.protocol) {
         let id = format!("pull.{}", run.id());
-        let v: Value = crate::bridges::aggregate::pull_values(input, &id)?;
+        let v = crate::bridges::aggregate::pull_values(input, &id)?;
         match groups.iter_mut().find(|g| g.0 == reading) {
             Some(g) => {
                 g.1.push(id);
