@@ -254,7 +254,7 @@ fn bad_profile_values_are_refused_before_any_stage_runs() {
             "(1, 10]",
         ),
         (
-            "profiles/paper.toml",
+            "profiles/quick.toml",
             "bridges.settle.energy_ratio_threshold",
             "2.0",
             "(0, 1)",
@@ -950,10 +950,12 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
     if !slurm_up() {
         return;
     }
+    // The pull is of a system other than the settle killed below (so that settle is not cached
+    // yet) and one of the quick profile's shortest settles.
     let targets = [
         "table1",
         "fig_size_distribution",
-        "pull.L1_2-3.cs1.s2",
+        "pull.L1_2.cs1.s1",
         "spinup.B0.s1",
     ];
     let setup = |root: &Path| {

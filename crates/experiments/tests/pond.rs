@@ -179,19 +179,31 @@ impl<T: Send + serde::Serialize + serde::de::DeserializeOwned> Checkpoints<T> fo
 /// in exactly the state of the run that was not interrupted; so does a run on two threads.
 #[test]
 fn a_checkpoint_of_either_phase_and_the_thread_count_change_no_bit() {
-    let whole = prepared(2);
+    // One thread, saving checkpoints, against two threads without: both must give the same bits
+    // (a saver that perturbed the run, or a thread-dependent sum, would each break it).
     let mut keep = Keep { saved: vec![] };
-    let again = prepare(
-        &spec(),
-        2,
-        &contact(),
-        &prepare_options(),
-        None,
-        &mut keep,
-        &mut |_| {},
-    )
-    .unwrap();
-    assert_eq!(again, whole);
+    let whole = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| {
+            prepare(
+                &spec(),
+                2,
+                &contact(),
+                &prepare_options(),
+                None,
+                &mut keep,
+                &mut |_| {},
+            )
+        })
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| prepared(2));
+    assert_eq!(two, whole);
     for phase in [1u8, 2] {
         let cp = keep
             .saved
@@ -212,12 +224,6 @@ fn a_checkpoint_of_either_phase_and_the_thread_count_change_no_bit() {
         .unwrap();
         assert_eq!(resumed, whole, "resumed in phase {phase}");
     }
-    let two = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap()
-        .install(|| prepared(2));
-    assert_eq!(two, whole);
     let (p1, p2) = (
         pull(&whole, &pull_options(), &mut |_| {}).unwrap(),
         rayon::ThreadPoolBuilder::new()
