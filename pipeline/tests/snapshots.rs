@@ -108,8 +108,9 @@ impl Fixture {
                     profile: "quick",
                     targets: targets.iter().map(|t| t.to_string()).collect(),
                     force: false,
-                    // Tests run side by side: one stage and one thread each.
-                    jobs: 1,
+                    // Two stages at once, one thread each: most tests wait on the same bridge
+                    // stages, so one stage per test left a core idle.
+                    jobs: 2,
                     threads_per_stage: 1,
                     out_dir: Some(self.out_dir.path()),
                     interactive: false,

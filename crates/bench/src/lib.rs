@@ -1214,6 +1214,8 @@ mod tests {
             threads: vec![1, 2],
             lammps: PeerMode::Never,
             shared_bench_dir: shared,
+            // Two repeats, not the default three: the test checks that each is kept.
+            repeats: 2,
             ..Default::default()
         };
         let mut stages = Vec::new();
@@ -1228,8 +1230,8 @@ mod tests {
                     && row.engine_particle_steps_per_s > 0.0
             );
             assert!(row.lammps.is_none() && row.ratio().is_none());
-            // Every (case, threads) was timed `repeats` times (the default, 3).
-            assert_eq!(row.engine_rates.len(), 3);
+            // Every (case, threads) was timed `repeats` times.
+            assert_eq!(row.engine_rates.len(), o.repeats);
         }
         // Same physics on 1 and 2 threads: identical contact networks.
         for pair in r.rows.chunks(2) {

@@ -5,9 +5,8 @@ use rubble_experiments::bridge::*;
 
 // Formerly ignored: a 120-grain 5 cm bridge did not reach E_r < 1e-6 within 8000 s (its collapse
 // from the boulders' mid-plane is slow) and necked to the periodic-image limit. The quick L1 2–3
-// system settles (6778 s simulated at 25 steps per contact with the profiles' two-rate gravity;
-// 3698 s with all pairs refreshed every 20 steps) and breaks, so the test uses it, with the 8000 s
-// guard. The whole test takes 27 s on a 2.0 GHz Xeon core (14 s with the old gravity).
+// system settles within the 8000 s guard with the profiles' two-rate gravity and breaks, so the
+// test uses it.
 #[test]
 fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     let mut sys = BridgeSystem::paper(1, 0.02, 0.03, true, 1)
@@ -20,9 +19,9 @@ fn cohesive_bridge_needs_more_force_than_the_non_cohesive_control() {
     // sums, the boulders' interactions every step and grain–grain every 200 steps.
     sys.gravity.refresh_every = 200;
     sys.gravity.boulders_every_step = true;
-    // 25 steps per contact as in the quick profile (configs/profiles/quick.toml says why).
+    // 15 steps per contact as in the quick profile (configs/profiles/quick.toml says why).
     let p = ContactParams {
-        steps_per_contact: 25.0,
+        steps_per_contact: 15.0,
         ..ContactParams::paper_default()
     };
     let opts = SettleOptions {

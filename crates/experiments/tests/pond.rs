@@ -20,7 +20,8 @@ fn spec() -> PondSpec {
     }
 }
 
-/// The profiles' law (×40 the bridges' stiffness, the same restitution), 25 steps per contact.
+/// The profiles' law (×40 the bridges' stiffness, the same restitution), 25 steps per contact
+/// (at 15 this coarse 12–15 cm fill does not settle within the 1000 s guard).
 fn contact() -> ContactParams {
     let mut c = ContactParams::paper_default().with_stiffness_factor(40.0);
     c.gamma_n_per_s *= 40f64.sqrt();
@@ -272,4 +273,35 @@ fn a_container_too_small_for_its_grains_is_refused_by_name() {
     s.container_radius_m = 0.6;
     let e = s.validate().unwrap_err().to_string();
     assert!(e.contains("container_radius_m"), "{e}");
+}
+
+/// A fill stopped by its time guard before it settles ends beside the cylinder (two walls); its
+/// state says NOT settled, keeps the bowl's contact histories in the pull's one-wall numbering
+/// and still rebuilds into a pull instead of indexing past the bowl's slots.
+#[test]
+fn a_fill_stopped_before_the_skim_says_so_and_its_state_still_pulls() {
+    let o = PrepareOptions {
+        max_time_s: 20.0,
+        ..prepare_options()
+    };
+    let state = prepare(
+        &spec(),
+        1,
+        &contact(),
+        &o,
+        None,
+        &mut NoCheckpoints,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(!state.report.settled, "{}", state.report.reason);
+    assert_eq!(state.report.skim_time_s, 0.0, "stopped before the skim");
+    let n = state.pos.len() as u32;
+    assert!(!state.wall_shear.is_empty(), "grains touch the bowl");
+    assert!(state.wall_shear.iter().all(|&(slot, _)| slot < n));
+    let short = PullOptions {
+        max_time_s: 1.0,
+        ..pull_options()
+    };
+    pull(&state, &short, &mut |_| {}).unwrap();
 }

@@ -17,7 +17,9 @@ fn spec(n: usize) -> AggregateSpec {
     }
 }
 
-/// The quick profile's contact law and gravity.
+/// The quick profile's contact law and gravity, at 25 steps per contact instead of its 15: at 15
+/// the strong body of `cohesion_raises_the_failure_spin` relaxes in 14 of its 19 holds, under the
+/// three quarters that test asks for.
 fn contact() -> PileContact {
     PileContact {
         kn_n_m: 2.0e4,

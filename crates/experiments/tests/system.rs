@@ -233,7 +233,12 @@ fn runs_are_identical_for_one_two_and_three_threads() {
                     max_time_s: 200.0,
                     ..SettleOptions::quick()
                 };
-                let s = settle(&system, &ContactParams::paper_default(), &o, &mut |_| {}).unwrap();
+                // The quick profile's 15 steps per contact: the sums' order, not the step, is tested.
+                let params = ContactParams {
+                    steps_per_contact: 15.0,
+                    ..ContactParams::paper_default()
+                };
+                let s = settle(&system, &params, &o, &mut |_| {}).unwrap();
                 let mut pr = PullProtocol::quick();
                 pr.max_time_s = 8.0;
                 let r = pull(&s, 1.0, &pr, &mut |_| {}).unwrap();

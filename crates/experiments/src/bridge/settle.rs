@@ -821,7 +821,13 @@ mod tests {
             snapshot_times_s: vec![],
             ..SettleOptions::quick()
         };
-        (sys, ContactParams::paper_default(), opts)
+        // The quick profile's 15 steps per contact: these tests compare runs with each other
+        // (resumed, ramped, continued), which any stable step tests as well as the paper's 50.
+        let params = ContactParams {
+            steps_per_contact: 15.0,
+            ..ContactParams::paper_default()
+        };
+        (sys, params, opts)
     }
 
     /// The non-cohesive control compiles no cohesion term (`NoCohesion`), and that changes no

@@ -497,9 +497,18 @@ pub fn prepare(
             history: state.history,
         };
         let b = &sim.bodies;
-        // One wall (the bowl) once prepared, so a wall slot is a body.
+        // The pull's simulation has the bowl alone (wall 0), so there a wall slot is a body. A
+        // fill that never settled ends in phase 1, beside the cylinder (slot = body × 2 + wall):
+        // its bowl slots are kept, renumbered, and the cylinder's dropped. After the skim
+        // (phase 2) this is the identity.
         let pair_shear = sim.pair_shears();
-        let wall_shear = sim.wall_shears();
+        let n_walls = walls(spec, phase).len() as u32;
+        let wall_shear = sim
+            .wall_shears()
+            .into_iter()
+            .filter(|&(slot, _)| slot % n_walls == 0)
+            .map(|(slot, shear)| (slot / n_walls, shear))
+            .collect();
         Ok(PondState {
             spec: spec.clone(),
             seed,
