@@ -942,16 +942,13 @@ fn wait_for_jobs(root: &Path, targets: &[&str]) -> String {
 
 /// The Slurm executor on a real one-node Slurm: quick-profile stages (the analytic
 /// side, a bridge settle and pull, an aggregate spun up: dependencies two deep) submitted as one
-/// job each end in the same bytes as the in-process run; a second submission submits nothing; a
-/// settle whose job is killed mid-run (as a time limit would) is resubmitted by the next run and
-/// resumes from its checkpoint to the same bytes.
+/// job each end in the same bytes as the in-process run; a second submission submits nothing.
 #[test]
-fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed_job() {
+fn slurm_jobs_give_the_in_process_bytes_and_submit_nothing_twice() {
     if !slurm_up() {
         return;
     }
-    // The pull is of a system other than the settle killed below (so that settle is not cached
-    // yet) and one of the quick profile's shortest settles.
+    // One of the quick profile's shortest bridge settles, with its pull.
     let targets = [
         "table1",
         "fig_size_distribution",
@@ -1072,7 +1069,23 @@ fn slurm_jobs_give_the_in_process_bytes_submit_nothing_twice_and_resume_a_killed
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
+}
 
+/// On the same one-node Slurm, a settle whose job is killed mid-run (as a time limit would) is
+/// resubmitted by the next run and resumes from its checkpoint to the in-process run's bytes.
+#[test]
+fn a_killed_slurm_settle_resumes_from_its_checkpoint_to_the_in_process_bytes() {
+    if !slurm_up() {
+        return;
+    }
+    let setup = |root: &Path| {
+        let p = quick_toml(root);
+        set_key(&p, "bridges.enabled", "true");
+    };
+    let reference = scratch(true);
+    setup(reference.path());
+    let root = scratch(true);
+    setup(root.path());
     // A settle killed mid-run resumes when resubmitted.
     let settle = "settle.L1_2-3.cs1.s1";
     let mut one = vec![
