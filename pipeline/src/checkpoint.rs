@@ -28,7 +28,9 @@ impl std::ops::DerefMut for StageCheckpoints {
 
 impl<C: Serialize> rubble_experiments::Checkpoints<C> for StageCheckpoints {
     fn due(&mut self) -> bool {
-        self.0.due()
+        // Under the fail point the first check writes a checkpoint: however fast the machine,
+        // the stage pauses before it can finish.
+        failpoint_armed() || self.0.due()
     }
     fn save(&mut self, c: &C) -> rubble_experiments::Result<()> {
         self.0
@@ -39,11 +41,15 @@ impl<C: Serialize> rubble_experiments::Checkpoints<C> for StageCheckpoints {
     }
 }
 
+fn failpoint_armed() -> bool {
+    std::env::var("RUBBLE_FAILPOINT").as_deref() == Ok("pause-after-checkpoint")
+}
+
 /// A fail point for the kill and resume tests: with `RUBBLE_FAILPOINT=pause-after-checkpoint` a
-/// stage that has just written a checkpoint waits there until it is killed, so a test kills it
-/// at a known point instead of racing a sleep against the simulation's speed.
+/// stage writes a checkpoint at its first check and then waits there until it is killed, so a
+/// test kills it at a known point instead of racing the simulation's speed.
 fn pause_if_asked() {
-    if std::env::var("RUBBLE_FAILPOINT").as_deref() == Ok("pause-after-checkpoint") {
+    if failpoint_armed() {
         loop {
             std::thread::sleep(std::time::Duration::from_secs(3600));
         }

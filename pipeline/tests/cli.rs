@@ -766,8 +766,8 @@ fn a_killed_settle_resumes_from_its_checkpoint_to_the_same_bytes() {
         .arg("--root")
         .arg(root.path())
         .args(run)
-        .args(["--checkpoint-every", "0.2"])
-        // It stops at its first checkpoint, however fast the settle (see pipeline/src/checkpoint.rs).
+        // It writes a checkpoint at its first check and stops there, however fast the settle
+        // (see pipeline/src/checkpoint.rs).
         .env("RUBBLE_FAILPOINT", "pause-after-checkpoint")
         .stderr(std::process::Stdio::null())
         .spawn()
