@@ -167,3 +167,121 @@ impl Bodies {
         (m, if m > 0.0 { c / m } else { DVec3::ZERO })
     }
 }
+
+/// The bodies' kinematic state as a prepared scene stores it: what a later stage needs to start
+/// again from the same bodies, in body order. One type for every stored state (a settled bridge,
+/// a prepared pond, a formed aggregate), each of which flattens it into its own record, so the
+/// stored JSON keeps the keys `pos`, `vel`, `omega`, `radius` at that place. Masses, groups and
+/// constraints are the scene's to restore: they follow from its layout, not from the run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodyKinematics {
+    /// Centre positions \[m\].
+    pub pos: Vec<DVec3>,
+    /// Velocities \[m/s\].
+    pub vel: Vec<DVec3>,
+    /// Angular velocities \[rad/s\].
+    pub omega: Vec<DVec3>,
+    /// Radii \[m\].
+    pub radius: Vec<f64>,
+}
+
+impl BodyKinematics {
+    /// The kinematic state of `bodies` now.
+    pub fn of(bodies: &Bodies) -> Self {
+        BodyKinematics {
+            pos: bodies.pos.clone(),
+            vel: bodies.vel.clone(),
+            omega: bodies.omega.clone(),
+            radius: bodies.radius.clone(),
+        }
+    }
+
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True if no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Checks that every array has one entry per body and every value is finite, naming the
+    /// first that is not (a stored state is input: it is checked before a run starts from it).
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::error::invalid;
+        let n = self.pos.len();
+        let per_body = format!("{n} entries, one per position");
+        for (name, len) in [
+            ("stored bodies: vel", self.vel.len()),
+            ("stored bodies: omega", self.omega.len()),
+            ("stored bodies: radius", self.radius.len()),
+        ] {
+            if len != n {
+                return Err(invalid(name, format!("{len} entries"), &per_body));
+            }
+        }
+        let vectors = [
+            ("stored bodies: pos", &self.pos),
+            ("stored bodies: vel", &self.vel),
+            ("stored bodies: omega", &self.omega),
+        ];
+        for (name, v) in vectors {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                let value = format!("{} at body {i}", v[i]);
+                return Err(invalid(name, value, "finite components"));
+            }
+        }
+        if let Some(i) = self
+            .radius
+            .iter()
+            .position(|&r| !(r > 0.0 && r.is_finite()))
+        {
+            let value = format!("{} at body {i}", self.radius[i]);
+            return Err(invalid("stored bodies: radius", value, "> 0 and finite"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two() -> Bodies {
+        let mut b = Bodies::new();
+        b.push_sphere(DVec3::ZERO, DVec3::X, 0.5, 1000.0, 0, 0, Constraint::Free);
+        b.push_sphere(DVec3::Z, DVec3::ZERO, 0.25, 1000.0, 0, 0, Constraint::Fixed);
+        b
+    }
+
+    #[test]
+    fn stored_bodies_are_what_the_bodies_hold_and_are_checked_before_use() {
+        let b = two();
+        let k = BodyKinematics::of(&b);
+        assert_eq!(
+            (k.pos.clone(), k.vel.clone()),
+            (b.pos.clone(), b.vel.clone())
+        );
+        assert_eq!(
+            (k.omega.clone(), k.radius.clone()),
+            (b.omega.clone(), b.radius.clone())
+        );
+        k.validate().unwrap();
+
+        let mut short = k.clone();
+        short.vel.pop();
+        let e = short.validate().unwrap_err().to_string();
+        assert!(e.contains("vel") && e.contains("1 entries"), "{e}");
+
+        let mut nan = k.clone();
+        nan.omega[1].y = f64::NAN;
+        let e = nan.validate().unwrap_err().to_string();
+        assert!(e.contains("omega") && e.contains("body 1"), "{e}");
+
+        let mut flat = k;
+        flat.radius[0] = 0.0;
+        let e = flat.validate().unwrap_err().to_string();
+        assert!(e.contains("radius") && e.contains("body 0"), "{e}");
+    }
+}

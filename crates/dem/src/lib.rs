@@ -26,7 +26,7 @@ pub mod sim;
 pub mod terms;
 pub mod walls;
 
-pub use bodies::{Bodies, Constraint};
+pub use bodies::{Bodies, BodyKinematics, Constraint};
 pub use contact::{
     Adhesion, CohesionModel, ConstantCohesion, ContactKind, ContactLaw, ContactState, FrictionCap,
     LinearHistory, NoCohesion, NoTangential, NormalSpringDashpot, RangedVanDerWaals,

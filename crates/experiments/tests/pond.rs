@@ -296,7 +296,7 @@ fn a_fill_stopped_before_the_skim_says_so_and_its_state_still_pulls() {
     .unwrap();
     assert!(!state.report.settled, "{}", state.report.reason);
     assert_eq!(state.report.skim_time_s, 0.0, "stopped before the skim");
-    let n = state.pos.len() as u32;
+    let n = state.bodies.pos.len() as u32;
     assert!(!state.wall_shear.is_empty(), "grains touch the bowl");
     assert!(state.wall_shear.iter().all(|&(slot, _)| slot < n));
     let short = PullOptions {

@@ -109,14 +109,15 @@ fn an_aggregate_forms_settles_and_is_measured() {
     assert!((a.omega_sph_rad_s / w - 1.0).abs() < 1e-12);
     let c = {
         let m: f64 = a.mass.iter().sum();
-        a.pos
+        a.bodies
+            .pos
             .iter()
             .zip(&a.mass)
             .fold(glam::DVec3::ZERO, |s, (p, m)| s + *p * *m)
             / m
     };
-    let far = (0..a.pos.len())
-        .map(|i| (a.pos[i] - c).length())
+    let far = (0..a.bodies.pos.len())
+        .map(|i| (a.bodies.pos[i] - c).length())
         .fold(0.0, f64::max);
     assert!((a.surface.distance_m - far).abs() < 1e-9);
     assert!(a.surface.weight_n > 0.0);

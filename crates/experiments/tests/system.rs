@@ -172,15 +172,23 @@ fn settled_state_round_trips_bit_for_bit() {
     assert!(!s.report.settled, "200 s cannot settle; must be reported");
     assert!(s.report.reason.contains("NOT settled"));
     assert!(!s.shear.is_empty(), "contacts with shear history expected");
-    let back = SettledState::from_json(&s.to_json().unwrap()).unwrap();
+    let json = s.to_json().unwrap();
+    // The stored layout (every archived state.json) keeps the bodies' keys in their place
+    // between `dt_s` and `mass`, though they are one flattened field now.
+    let mut from = 0;
+    for key in ["dt_s", "pos", "vel", "omega", "radius", "mass", "shear"] {
+        let at = json[from..].find(&format!("\"{key}\":"));
+        from += at.unwrap_or_else(|| panic!("`{key}` is not where the stored layout has it"));
+    }
+    let back = SettledState::from_json(&json).unwrap();
     let bits = |v: &[glam::DVec3]| -> Vec<u64> {
         v.iter()
             .flat_map(|x| x.to_array().map(f64::to_bits))
             .collect()
     };
-    assert_eq!(bits(&s.pos), bits(&back.pos));
-    assert_eq!(bits(&s.vel), bits(&back.vel));
-    assert_eq!(bits(&s.omega), bits(&back.omega));
+    assert_eq!(bits(&s.bodies.pos), bits(&back.bodies.pos));
+    assert_eq!(bits(&s.bodies.vel), bits(&back.bodies.vel));
+    assert_eq!(bits(&s.bodies.omega), bits(&back.bodies.omega));
     let sb: Vec<glam::DVec3> = s.shear.iter().map(|e| e.shear).collect();
     let bb: Vec<glam::DVec3> = back.shear.iter().map(|e| e.shear).collect();
     assert_eq!(bits(&sb), bits(&bb));
@@ -247,7 +255,11 @@ fn runs_are_identical_for_one_two_and_three_threads() {
     };
     let (one, two, three) = (run(1), run(2), run(3));
     let s = &one.0;
-    assert!(s.radius.len() > 2 * block, "{} bodies", s.radius.len());
+    assert!(
+        s.bodies.radius.len() > 2 * block,
+        "{} bodies",
+        s.bodies.radius.len()
+    );
     let crossing = s
         .shear
         .iter()
@@ -272,8 +284,8 @@ fn held_boulders_stay_put_and_snapshots_are_taken_at_the_requested_times() {
     let init = tiny().build_bodies().unwrap();
     // 200 s cannot settle the grains, so the boulders are never released: held exactly.
     assert!(s.report.boulders_held_fixed && !s.report.boulders_released);
-    assert_eq!(s.pos[0], init.pos[0]);
-    assert_eq!(s.pos[1], init.pos[1]);
+    assert_eq!(s.bodies.pos[0], init.pos[0]);
+    assert_eq!(s.bodies.pos[1], init.pos[1]);
     let req: Vec<f64> = s.snapshots.iter().map(|x| x.requested_t_s).collect();
     assert_eq!(req, SettleOptions::quick().snapshot_times_s);
     for sn in &s.snapshots {
@@ -282,7 +294,7 @@ fn held_boulders_stay_put_and_snapshots_are_taken_at_the_requested_times() {
             "{}",
             sn.t_s
         );
-        assert_eq!(sn.pos.len(), s.radius.len());
+        assert_eq!(sn.pos.len(), s.bodies.radius.len());
     }
     // t = 0 is the built lattice; later snapshots show the grains falling onto the boulders.
     assert_eq!(s.snapshots[0].pos, init.pos);

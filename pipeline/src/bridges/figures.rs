@@ -431,7 +431,7 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
         frames.push((
             "settled".into(),
             format!("settled, t = {:.0} s", state.report.time_s),
-            state.pos.clone(),
+            state.bodies.pos.clone(),
         ));
         if let Some(snap) = r.snapshots.iter().find(|s| s.label == "final") {
             frames.push((
@@ -440,7 +440,7 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
                 snap.pos.clone(),
             ));
         }
-        let colors: Vec<_> = (0..state.radius.len())
+        let colors: Vec<_> = (0..state.bodies.radius.len())
             .map(|i| {
                 if i < 2 {
                     palette::GUIDE
@@ -459,7 +459,7 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
                 pos: pos.clone(),
                 contacts: vec![],
             }
-            .write_vtk_to(&mut vtk, &state.radius)?;
+            .write_vtk_to(&mut vtk, &state.bodies.radius)?;
             vtk_files.push((format!("fig3_{name}_{label}.vtk"), vtk));
             emit(
                 &format!("fig3_{name}_{label}"),
@@ -476,7 +476,7 @@ pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
                     layers: vec![Layer::Spheres {
                         label: String::new(),
                         centres: pos.iter().map(|v| (v.x, v.z)).collect(),
-                        radii: state.radius.clone(),
+                        radii: state.bodies.radius.clone(),
                         colors: colors.clone(),
                     }],
                     legend: false,

@@ -39,12 +39,12 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
         })
         .collect();
     for (label, when, pos) in [
-        ("settled", "settled", &state.pos),
+        ("settled", "settled", &state.bodies.pos),
         ("pulled", "end of the pull", &first.final_pos),
     ] {
         let (mut centres, mut radii, mut colors) = (vec![], vec![], vec![]);
         for (i, x) in pos.iter().enumerate() {
-            let r = state.radius[i];
+            let r = state.bodies.radius[i];
             if x.y.abs() < r {
                 centres.push((x.x, x.z));
                 radii.push((r * r - x.y * x.y).sqrt());
@@ -159,11 +159,11 @@ pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
         },
     )?;
     let mut pond_vtk = Vec::new();
-    pond_vtk.extend(vtk(&state.pos, &state.radius));
+    pond_vtk.extend(vtk(&state.bodies.pos, &state.bodies.radius));
     out.insert("fig9_settled.vtk".into(), pond_vtk);
     out.insert(
         "fig9_pulled.vtk".into(),
-        vtk(&first.final_pos, &state.radius),
+        vtk(&first.final_pos, &state.bodies.radius),
     );
     out.insert(
         "values.json".into(),

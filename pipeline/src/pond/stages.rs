@@ -119,7 +119,7 @@ pub(crate) fn settle_stage(input: &StageInput) -> Result<Outputs> {
         mean_grain_radius_m: spec.mean_grain_radius_m(),
     });
     out.insert("state.json".into(), serde_json::to_vec(&s)?);
-    out.insert("pond.vtk".into(), vtk(&s.pos, &s.radius));
+    out.insert("pond.vtk".into(), vtk(&s.bodies.pos, &s.bodies.radius));
     Ok(out)
 }
 
@@ -203,7 +203,10 @@ pub(crate) fn pull_stage(input: &StageInput) -> Result<Outputs> {
         ));
     }
     out.insert("series.csv".into(), csv.into_bytes());
-    out.insert("final.vtk".into(), vtk(&rec.final_pos, &state.radius));
+    out.insert(
+        "final.vtk".into(),
+        vtk(&rec.final_pos, &state.bodies.radius),
+    );
     out.insert("record.json".into(), serde_json::to_vec(&rec)?);
     Ok(out)
 }

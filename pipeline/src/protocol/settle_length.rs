@@ -156,7 +156,7 @@ fn longer_stage(input: &StageInput) -> Result<Outputs> {
 
 /// (t, radius, centre packing) of a set of positions of `state`'s bodies.
 fn measure(state: &SettledState, t_s: f64, pos: &[glam::DVec3]) -> (f64, f64, f64) {
-    let r = &state.radius;
+    let r = &state.bodies.radius;
     let r_mean = r[2..].iter().sum::<f64>() / (r.len() - 2) as f64;
     let sys = &state.system;
     match bridge_profile(
@@ -199,7 +199,7 @@ fn summary_stage(input: &StageInput) -> Result<Outputs> {
                 .iter()
                 .map(|s| measure(&base, s.t_s, &s.pos))
                 .collect();
-            series.push(measure(&base, base.report.time_s, &base.pos));
+            series.push(measure(&base, base.report.time_s, &base.bodies.pos));
             for g in &longer.geometry {
                 series.push((g.t_s, g.radius_m, g.centre_packing_fraction));
             }

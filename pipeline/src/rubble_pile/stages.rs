@@ -95,7 +95,7 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
             a.report.time_s, a.report.energy_ratio
         ));
     }
-    let mean_radius = a.radius.iter().sum::<f64>() / a.radius.len() as f64;
+    let mean_radius = a.bodies.radius.iter().sum::<f64>() / a.bodies.radius.len() as f64;
     let mut out = values_output(&AggregateValues {
         settled: a.report.settled,
         reason: a.report.reason.clone(),
@@ -104,14 +104,17 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         dt_s: a.dt_s,
         energy_ratio: a.report.energy_ratio,
         coordination: a.report.coordination,
-        n_boulders: a.radius.len(),
+        n_boulders: a.bodies.radius.len(),
         mean_boulder_radius_m: mean_radius,
         shape: a.shape,
         surface_boulder: a.surface,
         omega_sph_rad_s: a.omega_sph_rad_s,
     });
     out.insert("state.json".into(), serde_json::to_vec(&a)?);
-    out.insert("aggregate.vtk".into(), vtk(&a.pos, &a.radius, &a.mass));
+    out.insert(
+        "aggregate.vtk".into(),
+        vtk(&a.bodies.pos, &a.bodies.radius, &a.mass),
+    );
     Ok(out)
 }
 

@@ -657,7 +657,7 @@ fn pull_from<C: CohesionModel>(
         d_max_m: d_max,
         samples,
         snapshots: snaps,
-        radius: settled.radius.clone(),
+        radius: settled.bodies.radius.clone(),
         apart,
         stop_reason: reason,
         end_time_s: sim.time_s,

@@ -37,7 +37,8 @@ use crate::error::{invalid, Result};
 use crate::{Checkpoints, NoCheckpoints};
 use glam::DVec3;
 use rubble_dem::{
-    CohesionModel, Constraint, ContactLaw, LinearHistory, LocalDamping, SimState, ViscousDamping,
+    BodyKinematics, CohesionModel, Constraint, ContactLaw, LinearHistory, LocalDamping, SimState,
+    ViscousDamping,
 };
 use serde::{Deserialize, Serialize};
 
@@ -773,10 +774,7 @@ fn settle_from<C: CohesionModel>(
         system: system.clone(),
         params: *params,
         dt_s: sim.dt_s,
-        pos: b.pos.clone(),
-        vel: b.vel.clone(),
-        omega: b.omega.clone(),
-        radius: b.radius.clone(),
+        bodies: BodyKinematics::of(b),
         mass: b.mass.clone(),
         shear: shear_entries(&sim),
         snapshots: st.snapshots,
@@ -898,9 +896,9 @@ mod tests {
         let mut keep = KeepAll(vec![]);
         let wet = relax_with_cohesion(&dry, 1.0, &opts, None, &mut keep, &mut |_| {}).unwrap();
         assert!(wet.system.cohesive && wet.system.cs_settle == 1.0);
-        assert_eq!(wet.radius, dry.radius);
+        assert_eq!(wet.bodies.radius, dry.bodies.radius);
         assert!(wet.report.time_s > 0.0 && wet.report.time_s <= opts.max_time_s + 1.0);
-        assert!(wet.pos.iter().all(|p| p.is_finite()));
+        assert!(wet.bodies.pos.iter().all(|p| p.is_finite()));
         // Cohesion pulls the resting grains together: the relaxation has kinetic energy.
         assert!(wet.report.peak_kinetic_energy_j > 0.0);
         assert!(keep.0.len() > 2, "{} checkpoints", keep.0.len());
@@ -955,7 +953,10 @@ mod tests {
             &mut |_| {},
         )
         .unwrap();
-        assert_ne!(plain.pos, whole.pos, "the ramp changes the settle");
+        assert_ne!(
+            plain.bodies.pos, whole.bodies.pos,
+            "the ramp changes the settle"
+        );
         opts.cohesion_ramp_s = 700.0;
         assert!(
             settle(&sys, &params, &opts, &mut |_| {}).is_err(),

@@ -5,8 +5,8 @@ use super::system::{BridgeSystem, BOULDER_GROUP};
 use crate::error::Result;
 use glam::DVec3;
 use rubble_dem::{
-    time_step_info, Adhesion, Bodies, BodyTerms, CohesionModel, Constraint, ContactLaw,
-    GravityTerm, LinearHistory, PeriodicBox, Simulation, VanDerWaals,
+    time_step_info, Adhesion, Bodies, BodyKinematics, BodyTerms, CohesionModel, Constraint,
+    ContactLaw, GravityTerm, LinearHistory, PeriodicBox, Simulation, VanDerWaals,
 };
 use serde::{Deserialize, Serialize};
 
@@ -98,14 +98,9 @@ pub struct SettledState {
     pub params: ContactParams,
     /// Time step \[s\] (reused by the pull).
     pub dt_s: f64,
-    /// Positions \[m\] (body order: bottom boulder, top boulder, grains).
-    pub pos: Vec<DVec3>,
-    /// Velocities \[m/s\].
-    pub vel: Vec<DVec3>,
-    /// Spins \[rad/s\].
-    pub omega: Vec<DVec3>,
-    /// Radii \[m\].
-    pub radius: Vec<f64>,
+    /// The bodies (order: bottom boulder, top boulder, grains).
+    #[serde(flatten)]
+    pub bodies: BodyKinematics,
     /// Masses \[kg\].
     pub mass: Vec<f64>,
     /// Shear histories of the touching pairs (pair order), so a pull continues the contacts
@@ -131,26 +126,28 @@ impl SettledState {
 
     /// Number of grains.
     pub fn n_grains(&self) -> usize {
-        self.pos.len() - 2
+        self.bodies.pos.len() - 2
     }
 
     /// Mean radius of the actual grains \[m\].
     pub fn mean_grain_radius_m(&self) -> f64 {
-        let r = &self.radius[2..];
+        let r = &self.bodies.radius[2..];
         r.iter().sum::<f64>() / r.len() as f64
     }
 }
 
-/// Bodies from stored arrays (boulders axis-constrained).
-pub(crate) fn bodies_from_arrays(
-    pos: &[DVec3],
-    vel: &[DVec3],
-    omega: &[DVec3],
-    radius: &[f64],
-    mass: &[f64],
-) -> Bodies {
+/// The engine's bodies from stored ones (the two boulders axis-constrained and not spinning).
+pub(crate) fn bodies_from_stored(stored: &BodyKinematics, mass: &[f64]) -> Result<Bodies> {
+    stored.validate()?;
+    if mass.len() != stored.len() {
+        return Err(crate::error::invalid(
+            "settled state: mass",
+            format!("{} entries", mass.len()),
+            &format!("{}, one per body", stored.len()),
+        ));
+    }
     let mut b = Bodies::new();
-    for k in 0..pos.len() {
+    for k in 0..stored.len() {
         let boulder = k < 2;
         let c = if boulder {
             Constraint::Axis(DVec3::Z)
@@ -158,12 +155,20 @@ pub(crate) fn bodies_from_arrays(
             Constraint::Free
         };
         let g = if boulder { BOULDER_GROUP } else { 0 };
-        let i = b.push_with_mass(pos[k], vel[k], radius[k], mass[k], g, 0, c);
+        let i = b.push_with_mass(
+            stored.pos[k],
+            stored.vel[k],
+            stored.radius[k],
+            mass[k],
+            g,
+            0,
+            c,
+        );
         if !boulder {
-            b.omega[i] = omega[k];
+            b.omega[i] = stored.omega[k];
         }
     }
-    b
+    Ok(b)
 }
 
 /// Build the engine simulation: exact (or configured) self-gravity among all bodies, contacts
@@ -183,7 +188,7 @@ pub(crate) fn build_sim<C: CohesionModel>(
         gravity.exact_groups = vec![BOULDER_GROUP];
     }
     if system.gravity.no_grain_grain {
-        // Grains are group 0 (`bodies_from_arrays`).
+        // Grains are group 0 (`bodies_from_stored`).
         gravity.interactions.retain(|&pair| pair != (0, 0));
     }
     gravity.validate()?;
@@ -221,7 +226,7 @@ pub(crate) fn sim_from_state<C: CohesionModel>(
     s: &SettledState,
     law: ContactLaw<LinearHistory, C>,
 ) -> Result<BridgeSimOf<C>> {
-    let bodies = bodies_from_arrays(&s.pos, &s.vel, &s.omega, &s.radius, &s.mass);
+    let bodies = bodies_from_stored(&s.bodies, &s.mass)?;
     let mut sim = build_sim(bodies, &s.system, &s.params, law, Some(s.dt_s))?;
     sim.restore_shears(&s.shear, &[]);
     // Recompute the initial forces with the restored histories.

@@ -137,12 +137,12 @@ pub fn summarize(
         .profile
         .unwrap_or_else(|| ProfileSpec::for_mean_radius(rec.mean_grain_radius_m));
     let boulders = [
-        (settled.pos[BOTTOM].z, settled.radius[BOTTOM]),
-        (settled.pos[TOP].z, settled.radius[TOP]),
+        (settled.bodies.pos[BOTTOM].z, settled.bodies.radius[BOTTOM]),
+        (settled.bodies.pos[TOP].z, settled.bodies.radius[TOP]),
     ];
     let profile = bridge_profile(
-        &settled.pos[2..],
-        &settled.radius[2..],
+        &settled.bodies.pos[2..],
+        &settled.bodies.radius[2..],
         (0.5 * settled.system.box_m[0], 0.5 * settled.system.box_m[1]),
         boulders,
         &spec,

@@ -27,8 +27,9 @@ use crate::Progress;
 use glam::DVec3;
 use rubble_dem::rng::SplitMix64;
 use rubble_dem::{
-    time_step_info, Adhesion, Bodies, BodyTerms, Constraint, ExternalLoad, LinearHistory,
-    LocalDamping, Schedule, SimState, Simulation, VanDerWaals, ViscousDamping, Wall, WallShape,
+    time_step_info, Adhesion, Bodies, BodyKinematics, BodyTerms, Constraint, ExternalLoad,
+    LinearHistory, LocalDamping, Schedule, SimState, Simulation, VanDerWaals, ViscousDamping, Wall,
+    WallShape,
 };
 use serde::{Deserialize, Serialize};
 
@@ -155,10 +156,8 @@ pub struct PondState {
     pub time_s: f64,
     pub steps: u64,
     /// Bodies: the boulder (index 0), then the grains.
-    pub pos: Vec<DVec3>,
-    pub vel: Vec<DVec3>,
-    pub omega: Vec<DVec3>,
-    pub radius: Vec<f64>,
+    #[serde(flatten)]
+    pub bodies: BodyKinematics,
     /// Shear histories of touching pairs and of grains touching the bowl.
     pub pair_shear: Vec<ShearEntry>,
     pub wall_shear: Vec<(u32, DVec3)>,
@@ -517,10 +516,7 @@ pub fn prepare(
             dt_s: dt,
             time_s: sim.time_s,
             steps: sim.steps,
-            pos: b.pos.clone(),
-            vel: b.vel.clone(),
-            omega: b.omega.clone(),
-            radius: b.radius.clone(),
+            bodies: BodyKinematics::of(b),
             pair_shear,
             wall_shear,
             report,
@@ -578,13 +574,14 @@ pub(super) fn boulder_contact_force_z(sim: &PondSim, spec: &PondSpec, applied_up
 /// Rebuilds the simulation of a prepared pond, contact histories included (the pull's start).
 /// `loads`: the pull's.
 pub(super) fn sim_from_state(s: &PondState, loads: Vec<ExternalLoad>) -> Result<PondSim> {
+    s.bodies.validate()?;
     let mut b = Bodies::new();
-    for k in 0..s.pos.len() {
+    for k in 0..s.bodies.pos.len() {
         let boulder = k == BOULDER;
         let i = b.push_sphere(
-            s.pos[k],
-            s.vel[k],
-            s.radius[k],
+            s.bodies.pos[k],
+            s.bodies.vel[k],
+            s.bodies.radius[k],
             DENSITY_KG_M3,
             if boulder { BOULDER_GROUP } else { GRAIN_GROUP },
             0,
@@ -594,7 +591,7 @@ pub(super) fn sim_from_state(s: &PondState, loads: Vec<ExternalLoad>) -> Result<
                 Constraint::Free
             },
         );
-        b.omega[i] = s.omega[k];
+        b.omega[i] = s.bodies.omega[k];
     }
     let mut sim = pond_sim(b, &s.spec, &s.contact, 2, Some(s.dt_s), loads)?;
     sim.time_s = s.time_s;

@@ -14,8 +14,8 @@ use crate::Progress;
 use glam::DVec3;
 use rubble_dem::rng::SplitMix64;
 use rubble_dem::{
-    time_step_info, Bodies, BodyTerms, Constraint, ContactLaw, GravityTerm, LinearHistory,
-    SimState, Simulation, ViscousDamping,
+    time_step_info, Bodies, BodyKinematics, BodyTerms, Constraint, ContactLaw, GravityTerm,
+    LinearHistory, SimState, Simulation, ViscousDamping,
 };
 use serde::{Deserialize, Serialize};
 
@@ -31,10 +31,9 @@ pub struct Aggregate {
     pub gravity: PileGravity,
     pub form: FormOptions,
     pub dt_s: f64,
-    pub pos: Vec<DVec3>,
-    pub vel: Vec<DVec3>,
-    pub omega: Vec<DVec3>,
-    pub radius: Vec<f64>,
+    /// The boulders, in body order.
+    #[serde(flatten)]
+    pub bodies: BodyKinematics,
     pub mass: Vec<f64>,
     pub report: FormReport,
     pub shape: Shape,
@@ -286,10 +285,7 @@ pub fn form(
             gravity: *gravity,
             form: options.clone(),
             dt_s: sim.dt_s,
-            pos: b.pos.clone(),
-            vel: b.vel.clone(),
-            omega: b.omega.clone(),
-            radius: b.radius.clone(),
+            bodies: BodyKinematics::of(b),
             mass: b.mass.clone(),
             report: FormReport {
                 settled: end.settled,

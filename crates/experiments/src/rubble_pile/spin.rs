@@ -137,8 +137,8 @@ pub struct SpinCheckpoint {
 /// The aggregate's bodies in its principal frame (centre of mass at the origin, the axis of
 /// largest inertia along z), velocities rotated with them.
 pub fn principal_frame(a: &Aggregate) -> Bodies {
-    let all: Vec<usize> = (0..a.pos.len()).collect();
-    let mm = mass_moments(&a.pos, &a.radius, &a.mass, &all);
+    let all: Vec<usize> = (0..a.bodies.pos.len()).collect();
+    let mm = mass_moments(&a.bodies.pos, &a.bodies.radius, &a.mass, &all);
     let (_, mut v) = symmetric_eigen(mm.inertia);
     if v.determinant() < 0.0 {
         v.x_axis = -v.x_axis;
@@ -146,17 +146,17 @@ pub fn principal_frame(a: &Aggregate) -> Bodies {
     // Columns ascending: the largest moment's axis (third column) becomes z.
     let to_principal: DMat3 = v.transpose();
     let mut b = Bodies::new();
-    for i in 0..a.pos.len() {
+    for i in 0..a.bodies.pos.len() {
         let k = b.push_sphere(
-            to_principal * (a.pos[i] - mm.centre_m),
-            to_principal * a.vel[i],
-            a.radius[i],
+            to_principal * (a.bodies.pos[i] - mm.centre_m),
+            to_principal * a.bodies.vel[i],
+            a.bodies.radius[i],
             a.spec.density_kg_m3,
             super::form::BOULDER_GROUP,
             0,
             Constraint::Free,
         );
-        b.omega[k] = to_principal * a.omega[i];
+        b.omega[k] = to_principal * a.bodies.omega[i];
     }
     b
 }
@@ -174,6 +174,12 @@ pub fn spin_up(
     options.validate()?;
     if !(bond_number >= 0.0 && bond_number.is_finite()) {
         return Err(invalid("bond_number", bond_number, "finite and >= 0"));
+    }
+    aggregate.bodies.validate()?;
+    if aggregate.mass.len() != aggregate.bodies.len() {
+        let value = format!("{} entries", aggregate.mass.len());
+        let allowed = format!("{}, one per boulder", aggregate.bodies.len());
+        return Err(invalid("aggregate: mass", value, &allowed));
     }
     let force = bond_number * aggregate.surface.weight_n;
     let c = &aggregate.contact;
