@@ -50,6 +50,27 @@ impl<C> Stage<C> {
             run: Arc::new(run),
         }
     }
+    /// A stage whose parameters are one serde type `P`: the projection builds a `P` from the
+    /// config, its JSON is the cache key, and the run receives the same `P` read back. A key
+    /// the run reads can then never be missing from the cache key, nor one spelled otherwise.
+    pub fn typed<P>(
+        id: impl Into<String>,
+        version: u32,
+        about: impl Into<String>,
+        params: impl Fn(&C) -> P + Send + Sync + 'static,
+        run: impl Fn(&StageInput, P) -> Result<Outputs> + Send + Sync + 'static,
+    ) -> Self
+    where
+        P: serde::Serialize + serde::de::DeserializeOwned,
+    {
+        Stage::new(
+            id,
+            version,
+            about,
+            move |c| serde_json::to_value(params(c)).expect("stage parameters serialise to JSON"),
+            move |input| run(input, input.params::<P>()?),
+        )
+    }
     pub fn deps<S: AsRef<str>>(mut self, deps: &[S]) -> Self {
         self.deps = deps.iter().map(|d| d.as_ref().to_string()).collect();
         self

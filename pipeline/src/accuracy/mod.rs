@@ -19,6 +19,7 @@
 use crate::accuracy::config::BridgeKnobs;
 use crate::bridges::{self, runs::Run};
 use crate::config::Config;
+use crate::output::to_json;
 use crate::rubble_pile;
 use anyhow::{Context, Result};
 use figures::fig_accuracy;
@@ -160,9 +161,20 @@ pub(crate) fn bridge_params(c: &Config, knobs: &BridgeKnobs, seed: u64) -> Resul
     if let Some(e) = knobs.energy_ratio {
         settle.energy_ratio_threshold = e;
     }
-    let settle_p = json!({"system": system, "contact": contact, "settle": settle});
-    let pull_p = json!({"cs": 1.0, "pull": b.pull, "analysis": b.analysis});
-    Ok((settle_p, pull_p))
+    let settle_p = bridges::stages::SettleParams {
+        system,
+        contact,
+        settle,
+    };
+    let pull_p = bridges::stages::PullParams {
+        cs: 1.0,
+        pull: b.pull.clone(),
+        analysis: b.analysis.clone(),
+        mu: None,
+        ramp_interval_factor: None,
+        friction_cap: None,
+    };
+    Ok((to_json(&settle_p), to_json(&pull_p)))
 }
 
 /// What one accuracy run of the pile changes (unset: `[rubble_pile]`'s value).
@@ -360,12 +372,12 @@ pub(crate) fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
         let settle = (
             "settle",
             bridges::stages::SETTLE_VERSION,
-            bridges::stages::settle_stage as RunFn,
+            (|i: &StageInput| bridges::stages::settle_stage(i, i.params()?)) as RunFn,
         );
         let pull = (
             "pull",
             bridges::stages::PULL_VERSION,
-            bridges::stages::pull_stage as RunFn,
+            (|i: &StageInput| bridges::stages::pull_stage(i, i.params()?)) as RunFn,
         );
         let mut push = |axis: &str,
                         value: Value,

@@ -8,28 +8,51 @@ use crate::stats::Sample;
 use anyhow::{bail, Result};
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::bridge::BridgeSection;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-#[derive(Deserialize)]
+/// What the ensemble stage reads: the runs it pools and the Hamaker constant of the law.
+#[derive(Serialize, Deserialize)]
 pub(crate) struct AggParams {
-    bridges: AggBridges,
-    hamaker_n_per_m: f64,
+    pub bridges: AggBridges,
+    pub hamaker_n_per_m: f64,
 }
 
-#[derive(Deserialize)]
+#[derive(Serialize, Deserialize)]
 pub(crate) struct AggBridges {
-    layer_series: Vec<String>,
-    control: String,
-    cohesion_scaling: crate::bridges::config::CohesionScaling,
-    grain_sweep: Vec<String>,
-    sensitivity: crate::bridges::config::Sensitivity,
-    gravity_check: crate::bridges::config::GravityCheck,
-    preparation_check: crate::bridges::config::PreparationCheck,
-    gravity: rubble_experiments::bridge::GravitySettings,
-    gravity_large: Option<crate::bridges::config::LargeGravity>,
-    seeds: Vec<u64>,
-    fidelity: String,
+    pub layer_series: Vec<String>,
+    pub control: String,
+    pub cohesion_scaling: crate::bridges::config::CohesionScaling,
+    pub grain_sweep: Vec<String>,
+    pub sensitivity: crate::bridges::config::Sensitivity,
+    pub gravity_check: crate::bridges::config::GravityCheck,
+    pub preparation_check: crate::bridges::config::PreparationCheck,
+    pub gravity: rubble_experiments::bridge::GravitySettings,
+    pub gravity_large: Option<crate::bridges::config::LargeGravity>,
+    pub seeds: Vec<u64>,
+    pub fidelity: crate::bridges::config::GrainCounts,
+}
+
+impl AggParams {
+    pub fn of(c: &crate::config::Config) -> Self {
+        let b = &c.profile.bridges;
+        AggParams {
+            bridges: AggBridges {
+                layer_series: b.layer_series.clone(),
+                control: b.control.clone(),
+                cohesion_scaling: b.cohesion_scaling.clone(),
+                grain_sweep: b.grain_sweep.clone(),
+                sensitivity: b.sensitivity.clone(),
+                gravity_check: b.gravity_check.clone(),
+                preparation_check: b.preparation_check.clone(),
+                gravity: b.gravity,
+                gravity_large: b.gravity_large.clone(),
+                seeds: b.seeds.clone(),
+                fidelity: b.fidelity,
+            },
+            hamaker_n_per_m: c.paper.strength.hamaker_n_per_m,
+        }
+    }
 }
 
 /// The headline quantities the gravity check compares (name in `describe`'s output).
@@ -134,8 +157,7 @@ pub(crate) fn describe_runs(rows: &[Pull]) -> RunStats {
     }
 }
 
-pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
-    let p: AggParams = input.params()?;
+pub(crate) fn aggregate_stage(input: &StageInput, p: AggParams) -> Result<Outputs> {
     let b = &p.bridges;
     let describe = describe_runs;
     let mut layers = BTreeMap::new();
@@ -288,7 +310,7 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
         )?),
     };
     Ok(values_output(&BridgesValues {
-        fidelity: b.fidelity.clone(),
+        fidelity: b.fidelity,
         seeds: b.seeds.clone(),
         hamaker_n_per_m: p.hamaker_n_per_m,
         layers,

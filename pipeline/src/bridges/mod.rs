@@ -17,7 +17,6 @@ use anyhow::{bail, Context, Result};
 use figures::figure_stage;
 use rubble_dag::Stage;
 use runs::{protocol_runs, runs, system_for, PullChange, Run, Variant};
-use serde_json::json;
 use stages::*;
 
 /// The settle and pull stages of every run, plus the aggregate and figure stages.
@@ -51,11 +50,14 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                     );
                 }
                 stages.push(
-                    Stage::new(
+                    Stage::typed(
                         settle_id.clone(),
                         SETTLE_VERSION,
                         format!("{sid}: the dry packing with cohesion on, relaxed until E_r < threshold"),
-                        move |c: &Config| json!({"cs": settled.cs, "settle": c.profile.bridges.settle}),
+                        move |c: &Config| RelaxParams {
+                            cs: settled.cs,
+                            settle: c.profile.bridges.settle.clone(),
+                        },
                         relax_stage,
                     )
                     .deps(&[dry_id]),
@@ -68,20 +70,24 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                         settled.id()
                     )
                 })?;
-                let sys = serde_json::to_value(&system)?;
+                let sys = system;
                 // A cohesion-ramp run settles with the ramp in its settle options.
                 let ramp = match settled.variant {
                     Variant::CohesionRamp(t) => t,
                     _ => 0.0,
                 };
-                stages.push(Stage::new(
+                stages.push(Stage::typed(
                     settle_id.clone(),
                     SETTLE_VERSION,
                     format!("§4.1: settle {sid} until E_r < threshold"),
                     move |c: &Config| {
                         let mut settle = c.profile.bridges.settle.clone();
                         settle.cohesion_ramp_s = ramp;
-                        json!({"system": sys, "contact": settled.contact(&c.profile.bridges), "settle": settle})
+                        SettleParams {
+                            system: sys.clone(),
+                            contact: settled.contact(&c.profile.bridges),
+                            settle,
+                        }
                     },
                     settle_stage,
                 ));
@@ -105,25 +111,23 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         let linear = change == Some(PullChange::LinearRamp);
         let repulsive = change == Some(PullChange::RepulsiveCap);
         stages.push(
-            Stage::new(
+            Stage::typed(
                 pull_id.clone(),
                 PULL_VERSION,
                 format!("§4.1: pull {id} apart (hold 5 s, +10 % every 5 s)"),
                 move |c: &Config| {
-                    let mut p = json!({"cs": cs, "pull": c.profile.bridges.pull, "analysis": c.profile.bridges.analysis});
-                    if let Some(m) = mu {
-                        p["mu"] = json!(m);
-                    }
-                    if let Some(f) = ramp {
-                        p["ramp_interval_factor"] = json!(f);
-                    }
+                    let mut pull = c.profile.bridges.pull.clone();
                     if linear {
-                        p["pull"]["ramp"] = json!("linear");
+                        pull.ramp = rubble_experiments::bridge::Ramp::Linear;
                     }
-                    if repulsive {
-                        p["friction_cap"] = json!(rubble_dem::FrictionCap::Repulsive);
+                    PullParams {
+                        cs,
+                        pull,
+                        analysis: c.profile.bridges.analysis.clone(),
+                        mu,
+                        ramp_interval_factor: ramp,
+                        friction_cap: repulsive.then_some(rubble_dem::FrictionCap::Repulsive),
                     }
-                    p
                 },
                 pull_stage,
             )
@@ -144,7 +148,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
     let continued = crate::protocol::settle_length::stages(config, &settles)?;
     let pull_deps = pulls.clone();
     stages.push(
-        Stage::new(
+        Stage::typed(
             "bridges",
             // v2: sensitivity, gravity check, pooled correction factors, min/max.
             // v3: preparation check.
@@ -154,21 +158,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
             // v8: radius and stresses at the mid-plane section (`BridgeSection`).
             8,
             "§4.2–4.3: ensembles, layer independence, C_s scaling, 1/r̄ law, correction factors",
-            |c: &Config| {
-                json!({"bridges": {
-                "layer_series": c.profile.bridges.layer_series,
-                "control": c.profile.bridges.control,
-                "cohesion_scaling": c.profile.bridges.cohesion_scaling,
-                "grain_sweep": c.profile.bridges.grain_sweep,
-                "sensitivity": c.profile.bridges.sensitivity,
-                "gravity_check": c.profile.bridges.gravity_check,
-                "preparation_check": c.profile.bridges.preparation_check,
-                "gravity": c.profile.bridges.gravity,
-                "gravity_large": c.profile.bridges.gravity_large,
-                "seeds": c.profile.bridges.seeds,
-                "fidelity": c.profile.bridges.fidelity,
-            }, "hamaker_n_per_m": c.paper.strength.hamaker_n_per_m})
-            },
+            aggregate::AggParams::of,
             aggregate_stage,
         )
         .deps(&pull_deps),
@@ -177,12 +167,14 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
         protocol_deps.sort();
         protocol_deps.dedup();
         stages.push(
-            Stage::new(
+            Stage::typed(
                 "protocol",
                 // v2: radius and stresses at the mid-plane section.
                 2,
                 "one reading of the paper's unstated set-up per row, L1 2–3 over seeds",
-                |c: &Config| json!({"protocol": c.profile.bridges.protocol}),
+                |c: &Config| crate::protocol::ProtocolParams {
+                    protocol: c.profile.bridges.protocol.clone(),
+                },
                 protocol_stage,
             )
             .deps(&protocol_deps),

@@ -5,9 +5,10 @@ use crate::output::{json_output, values_output};
 use anyhow::{Context, Result};
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::bridge::{
-    settle_resumable, summarize, AnalysisOptions, BridgeSystem, SettleCheckpoint, SettledState,
+    settle_resumable, summarize, AnalysisOptions, BridgeSystem, ContactParams, PullProtocol,
+    SettleCheckpoint, SettleOptions, SettledState,
 };
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 /// v2: preparation-only damping, held boulders, settle snapshots, adhesive friction cap.
@@ -18,14 +19,15 @@ pub(crate) const SETTLE_VERSION: u32 = 2;
 /// v5: both readings of "yield".
 pub(crate) const PULL_VERSION: u32 = 5;
 
-pub(crate) fn settle_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        system: BridgeSystem,
-        contact: rubble_experiments::bridge::ContactParams,
-        settle: rubble_experiments::bridge::SettleOptions,
-    }
-    let p: P = input.params()?;
+/// What a settle reads: the system, its contact law and the settle criterion.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct SettleParams {
+    pub system: BridgeSystem,
+    pub contact: ContactParams,
+    pub settle: SettleOptions,
+}
+
+pub(crate) fn settle_stage(input: &StageInput, p: SettleParams) -> Result<Outputs> {
     input.progress.set_length(rubble_dag::FRACTION_STEPS);
     let mut sink = StageCheckpoints::new(input, SETTLE_CHECKPOINT);
     let resume = sink.resume(
@@ -65,13 +67,14 @@ pub(crate) const PULL_CHECKPOINT: &str = "pull-checkpoint.json";
 
 /// A `.dryrelaxed` packing: the control's dry packing with cohesion C_s switched on, relaxed to
 /// the profile's settle criterion (resumable like a settle).
-pub(crate) fn relax_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        cs: f64,
-        settle: rubble_experiments::bridge::SettleOptions,
-    }
-    let p: P = input.params()?;
+/// What a relaxation reads: the cohesion it switches on and the criterion it relaxes to.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct RelaxParams {
+    pub cs: f64,
+    pub settle: SettleOptions,
+}
+
+pub(crate) fn relax_stage(input: &StageInput, p: RelaxParams) -> Result<Outputs> {
     let dry_id = input
         .upstream
         .keys()
@@ -125,23 +128,26 @@ pub(crate) fn relax_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-pub(crate) fn pull_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        cs: f64,
-        pull: rubble_experiments::bridge::PullProtocol,
-        analysis: AnalysisOptions,
-        /// μ for the pull, replacing the settled packing's (a `.mu` run).
-        #[serde(default)]
-        mu: Option<f64>,
-        /// The ramp's interval and time guard × this (a `.ramp` run).
-        #[serde(default)]
-        ramp_interval_factor: Option<f64>,
-        /// The friction cap for the pull, replacing the settled packing's (`.drysettle.caprep`).
-        #[serde(default)]
-        friction_cap: Option<rubble_dem::FrictionCap>,
-    }
-    let mut p: P = input.params()?;
+/// What a pull reads. A pull that changes a parameter of its settled packing or of the
+/// protocol carries that key; the others leave it out, so their cache keys do not depend on the
+/// option existing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct PullParams {
+    pub cs: f64,
+    pub pull: PullProtocol,
+    pub analysis: AnalysisOptions,
+    /// μ for the pull, replacing the settled packing's (a `.mu` run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// The ramp's interval and time guard × this (a `.ramp` run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ramp_interval_factor: Option<f64>,
+    /// The friction cap for the pull, replacing the settled packing's (`.drysettle.caprep`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_cap: Option<rubble_dem::FrictionCap>,
+}
+
+pub(crate) fn pull_stage(input: &StageInput, mut p: PullParams) -> Result<Outputs> {
     if let Some(f) = p.ramp_interval_factor {
         p.pull.interval_s *= f;
         p.pull.max_time_s *= f;

@@ -103,7 +103,7 @@ impl<'de> Deserialize<'de> for Estimate {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct BridgesValues {
-    pub fidelity: String,
+    pub fidelity: crate::bridges::config::GrainCounts,
     pub seeds: Vec<u64>,
     pub hamaker_n_per_m: f64,
     /// Per layer-series system.

@@ -13,17 +13,18 @@ use crate::bridges::values::Pull;
 use crate::output::values_output;
 use anyhow::Result;
 use rubble_dag::{Outputs, StageInput};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use values::{ProtocolReading, ProtocolValues};
+
+/// What the protocol table reads: the study's readings.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct ProtocolParams {
+    pub protocol: crate::protocol::config::ProtocolStudy,
+}
 
 /// The protocol study's table: per reading, mean ± sd over its seeds of every headline quantity
 /// (the same `describe_runs` as the §4 aggregate), beside the base.
-pub(crate) fn protocol_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        protocol: crate::protocol::config::ProtocolStudy,
-    }
-    let p: P = input.params()?;
+pub(crate) fn protocol_stage(input: &StageInput, p: ProtocolParams) -> Result<Outputs> {
     let mut groups: Vec<(String, Vec<String>, Vec<Pull>)> = vec![];
     for (reading, run) in protocol_runs(&p.protocol) {
         let id = format!("pull.{}", run.id());
