@@ -6,8 +6,7 @@ use crate::config::Config;
 use anyhow::{Context, Result};
 use rubble_dag::{Outputs, Stage, StageInput};
 use rubble_experiments::bridge::{PullRecord, SettledState};
-use serde::Deserialize;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
 
 /// Figure stage over the pull records (and the aggregate): Figs. 3–8.
 pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
@@ -48,7 +47,7 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
     deps.sort();
     deps.dedup();
     Some(
-        Stage::new(
+        Stage::typed(
             "fig_bridges",
             // v7: Fig. 8 as two panels (8a, 8b), 8a in a window of four median yield separations.
             // v8: Fig. 8b's points as plain markers named in the legend.
@@ -56,16 +55,16 @@ pub fn figure_stage(config: &Config) -> Option<Stage<Config>> {
             // point, and the bonds broken between its two views are drawn.
             10,
             "Figs. 3–8: bridge snapshots, Δf–separation, contacts, force chains, C_s scaling, grain sizes",
-            move |c: &Config| json!({
-                "figures": c.paper.figures,
-                "seed": seed,
-                "layer_series": c.profile.bridges.layer_series,
-                "control": c.profile.bridges.control,
-                "cohesion_scaling": c.profile.bridges.cohesion_scaling,
-                "grain_sweep": c.profile.bridges.grain_sweep,
-                "preparation_check": c.profile.bridges.preparation_check,
-                "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m,
-            }),
+            move |c: &Config| FigBridgesParams {
+                figures: c.paper.figures.clone(),
+                seed,
+                layer_series: c.profile.bridges.layer_series.clone(),
+                control: c.profile.bridges.control.clone(),
+                cohesion_scaling: c.profile.bridges.cohesion_scaling.clone(),
+                grain_sweep: c.profile.bridges.grain_sweep.clone(),
+                preparation_check: c.profile.bridges.preparation_check.clone(),
+                s_yy_n_per_m: c.paper.strength.s_yy_n_per_m,
+            },
             fig_bridges,
         )
         .deps(&deps),
@@ -83,20 +82,21 @@ pub(crate) fn line_points(layers: &[rubble_figures::Layer]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-pub(crate) fn fig_bridges(input: &StageInput) -> Result<Outputs> {
+/// What Figs. 3–8 read: the style, the runs they draw and the printed s_yy.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct FigBridgesParams {
+    pub figures: crate::output::FiguresConfig,
+    pub seed: u64,
+    pub layer_series: Vec<String>,
+    pub control: String,
+    pub cohesion_scaling: crate::bridges::config::CohesionScaling,
+    pub grain_sweep: Vec<String>,
+    pub preparation_check: crate::bridges::config::PreparationCheck,
+    pub s_yy_n_per_m: f64,
+}
+
+pub(crate) fn fig_bridges(input: &StageInput, p: FigBridgesParams) -> Result<Outputs> {
     use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
-    #[derive(Deserialize)]
-    struct P {
-        figures: crate::output::FiguresConfig,
-        seed: u64,
-        layer_series: Vec<String>,
-        control: String,
-        cohesion_scaling: crate::bridges::config::CohesionScaling,
-        grain_sweep: Vec<String>,
-        preparation_check: crate::bridges::config::PreparationCheck,
-        s_yy_n_per_m: f64,
-    }
-    let p: P = input.params()?;
     let size = (p.figures.width_px, p.figures.height_px);
     let record_of = |run: Run| -> Result<(PullRecord, Pull)> {
         let id = format!("pull.{}", run.id());

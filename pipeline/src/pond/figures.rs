@@ -7,17 +7,18 @@ use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::bridge::PullRecord;
 use rubble_experiments::pond::{PondPull, PondState};
 use rubble_figures::{palette, render_png, render_svg, Axis, Figure, Layer};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-pub fn fig_pond(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        figures: FiguresConfig,
-        radius_m: f64,
-        seeds: Vec<u64>,
-    }
-    let p: P = input.params()?;
+/// What Figs. 9–10 read: the style, the first container and its seeds.
+#[derive(Serialize, Deserialize)]
+pub struct FigPondParams {
+    pub figures: FiguresConfig,
+    pub radius_m: f64,
+    pub seeds: Vec<u64>,
+}
+
+pub fn fig_pond(input: &StageInput, p: FigPondParams) -> Result<Outputs> {
     let mut out = Outputs::new();
     let emit = |out: &mut Outputs, name: &str, fig: &Figure| -> Result<()> {
         out.insert(format!("{name}.png"), render_png(fig)?);

@@ -13,7 +13,6 @@ pub mod values;
 use crate::config::Config;
 use figures::fig_pond;
 use rubble_dag::Stage;
-use serde_json::json;
 use stages::*;
 
 /// The stages of the profile's `[pond]` (none when it is disabled).
@@ -30,14 +29,19 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
             .enumerate()
         {
             let sid = settle_id(radius, seed);
-            stages.push(Stage::new(
+            stages.push(Stage::typed(
                 sid.clone(),
                 1,
                 format!("§4.4.1: fill and settle pond {seed} in a {radius} m bowl"),
                 move |c: &Config| {
                     let p = &c.profile.pond;
-                    json!({"seed": seed, "radius_m": radius, "spec": p.spec,
-                           "contact": p.contact, "prepare": p.prepare})
+                    stages::SettleParams {
+                        seed,
+                        radius_m: radius,
+                        spec: p.spec.clone(),
+                        contact: p.contact,
+                        prepare: p.prepare.clone(),
+                    }
                 },
                 settle_stage,
             ));
@@ -48,13 +52,16 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
             for f in factors {
                 let id = pull_id(radius, seed, f);
                 stages.push(
-                    Stage::new(
+                    Stage::typed(
                         id.clone(),
                         1,
                         format!(
                             "§4.4.1: pull the boulder out of pond {seed} ({radius} m), τ × {f}"
                         ),
-                        move |c: &Config| json!({"rate_factor": f, "pull": c.profile.pond.pull}),
+                        move |c: &Config| stages::PullParams {
+                            rate_factor: f,
+                            pull: c.profile.pond.pull.clone(),
+                        },
                         pull_stage,
                     )
                     .deps(std::slice::from_ref(&sid)),
@@ -63,21 +70,24 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
             }
         }
     }
-    let mut summary = Stage::new(
+    let mut summary = Stage::typed(
         "pond",
         4, // v4: the L4 bridge's breaking force is the bridges' max tension; v3: no container verdict on onsets where both are pushed out; v2: the pond at zero net pull (the hold), read from each pull's record
         "§4.4.1: detachment force per container over the seeds, rate check, paper comparisons",
         |c: &Config| {
             let p = &c.profile.pond;
-            let mut v = json!({"seeds": p.seeds, "container_radii_m": p.container_radii_m,
-                   "rate_check_factor": p.rate_check_factor,
-                   "mean_grain_radius_m": p.spec.mean_grain_radius_m(),
-                   "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m});
-            // The check seeds matter only where there is a check container.
-            if let (Some(cs), true) = (&p.check_seeds, p.container_radii_m.len() > 1) {
-                v["check_seeds"] = json!(cs);
+            stages::SummaryParams {
+                seeds: p.seeds.clone(),
+                // The check seeds matter only where there is a check container.
+                check_seeds: p
+                    .check_seeds
+                    .clone()
+                    .filter(|_| p.container_radii_m.len() > 1),
+                container_radii_m: p.container_radii_m.clone(),
+                rate_check_factor: p.rate_check_factor,
+                mean_grain_radius_m: p.spec.mean_grain_radius_m(),
+                s_yy_n_per_m: c.paper.strength.s_yy_n_per_m,
             }
-            v
         },
         summary_stage,
     )
@@ -92,14 +102,17 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     let mut fig_deps = vec!["pond".to_string(), settle_id(r0, pc.seeds[0])];
     fig_deps.extend(pc.seeds.iter().map(|&s| pull_id(r0, s, 1.0)));
     stages.push(
-        Stage::new(
+        Stage::typed(
             "fig_pond",
             2, // v2: one colour per seed in Fig. 10, its whole range drawn
             "Figs. 9–10: the pond in cross-section; net force against the boulder's rise",
             |c: &Config| {
                 let p = &c.profile.pond;
-                json!({"figures": c.paper.figures, "radius_m": p.container_radii_m[0],
-                       "seeds": p.seeds})
+                figures::FigPondParams {
+                    figures: c.paper.figures.clone(),
+                    radius_m: p.container_radii_m[0],
+                    seeds: p.seeds.clone(),
+                }
             },
             fig_pond,
         )

@@ -13,7 +13,7 @@ use rubble_experiments::pond::{
     prepare, pull_resumable, PondCheckpoint, PondPullCheckpoint, PondSpec, PondState,
     PrepareOptions, PullOptions, PullSample,
 };
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 pub fn settle_id(radius_m: f64, seed: u64) -> String {
@@ -53,16 +53,17 @@ pub(crate) fn vtk(pos: &[DVec3], radius: &[f64]) -> Vec<u8> {
     rubble_dem::io::vtk_bodies(&b).into_bytes()
 }
 
-pub(crate) fn settle_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        seed: u64,
-        radius_m: f64,
-        spec: PondSpec,
-        contact: ContactParams,
-        prepare: PrepareOptions,
-    }
-    let p: P = input.params()?;
+/// What a pond's fill and settle reads: its seed, its bowl and the pond's physics.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct SettleParams {
+    pub seed: u64,
+    pub radius_m: f64,
+    pub spec: PondSpec,
+    pub contact: ContactParams,
+    pub prepare: PrepareOptions,
+}
+
+pub(crate) fn settle_stage(input: &StageInput, p: SettleParams) -> Result<Outputs> {
     let spec = PondSpec {
         container_radius_m: p.radius_m,
         ..p.spec
@@ -123,13 +124,14 @@ pub(crate) fn settle_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-pub(crate) fn pull_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        rate_factor: f64,
-        pull: PullOptions,
-    }
-    let p: P = input.params()?;
+/// What a boulder pull reads: the protocol and its rate factor (the rate check's τ × f).
+#[derive(Serialize, Deserialize)]
+pub(crate) struct PullParams {
+    pub rate_factor: f64,
+    pub pull: PullOptions,
+}
+
+pub(crate) fn pull_stage(input: &StageInput, p: PullParams) -> Result<Outputs> {
     let sid = input
         .upstream
         .keys()
@@ -252,18 +254,20 @@ pub(crate) fn zero_pull_hold(samples: &[PullSample]) -> Value {
     })
 }
 
-pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        seeds: Vec<u64>,
-        #[serde(default)]
-        check_seeds: Option<Vec<u64>>,
-        container_radii_m: Vec<f64>,
-        rate_check_factor: f64,
-        mean_grain_radius_m: f64,
-        s_yy_n_per_m: f64,
-    }
-    let p: P = input.params()?;
+/// What the pond summary reads. The check seeds are in the key only where there is a check
+/// container.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct SummaryParams {
+    pub seeds: Vec<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check_seeds: Option<Vec<u64>>,
+    pub container_radii_m: Vec<f64>,
+    pub rate_check_factor: f64,
+    pub mean_grain_radius_m: f64,
+    pub s_yy_n_per_m: f64,
+}
+
+pub(crate) fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outputs> {
     let pull_values =
         |r: f64, s: u64, f: f64| upstream_values::<PondPullValues>(input, &pull_id(r, s, f));
     let col = |vs: &[Value], ptr: &str| -> Vec<f64> {

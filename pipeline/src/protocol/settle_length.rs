@@ -16,8 +16,7 @@ use rubble_experiments::bridge::analysis::{bridge_profile, ProfileSpec};
 use rubble_experiments::bridge::{
     GeometryCriterion, SettleCheckpoint, SettleOptions, SettledState,
 };
-use serde::Deserialize;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
 
 const VERSION: u32 = 1;
 /// v2: the periodic cell's half-width beside the radius.
@@ -51,11 +50,13 @@ pub fn stages(
             }
             let id = longer_id(&run);
             stages.push(
-                Stage::new(
+                Stage::typed(
                     id.clone(),
                     VERSION,
                     format!("§4.2: settle {} on until its geometry is still", run.id()),
-                    |c: &Config| json!({"settle": longer_options(c)}),
+                    |c: &Config| LongerParams {
+                        settle: longer_options(c),
+                    },
                     longer_stage,
                 )
                 .deps(&[base]),
@@ -69,14 +70,18 @@ pub fn stages(
             .map(|id| id.replacen("settle_longer.", "settle.", 1)),
     );
     stages.push(
-        Stage::new(
+        Stage::typed(
             "settle_length",
             SUMMARY_VERSION,
             "§4.2: the bridges' radius and centre packing against settle time, every layer count",
             |c: &Config| {
                 let sl = &c.profile.bridges.settle_length;
-                json!({"systems": sl.systems, "seeds": sl.seeds, "geometry": sl.geometry,
-                       "figures": c.paper.figures})
+                SummaryParams {
+                    systems: sl.systems.clone(),
+                    seeds: sl.seeds.clone(),
+                    geometry: sl.geometry.clone(),
+                    figures: c.paper.figures.clone(),
+                }
             },
             summary_stage,
         )
@@ -95,12 +100,13 @@ fn longer_options(c: &Config) -> SettleOptions {
     }
 }
 
-fn longer_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        settle: SettleOptions,
-    }
-    let p: P = input.params()?;
+/// What a continued settle reads: the base's options with the geometry criterion.
+#[derive(Serialize, Deserialize)]
+struct LongerParams {
+    settle: SettleOptions,
+}
+
+fn longer_stage(input: &StageInput, p: LongerParams) -> Result<Outputs> {
     let base_id = input
         .upstream
         .keys()
@@ -171,15 +177,16 @@ fn measure(state: &SettledState, t_s: f64, pos: &[glam::DVec3]) -> (f64, f64, f6
     }
 }
 
-fn summary_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        systems: Vec<String>,
-        seeds: Vec<u64>,
-        geometry: GeometryCriterion,
-        figures: crate::output::FiguresConfig,
-    }
-    let p: P = input.params()?;
+/// What the settle-length table reads: its runs, the criterion and the figure style.
+#[derive(Serialize, Deserialize)]
+struct SummaryParams {
+    systems: Vec<String>,
+    seeds: Vec<u64>,
+    geometry: GeometryCriterion,
+    figures: crate::output::FiguresConfig,
+}
+
+fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outputs> {
     let mut systems = vec![];
     let mut curves: Vec<(String, usize, Vec<(f64, f64)>)> = vec![];
     for (k, system) in p.systems.iter().enumerate() {
