@@ -247,10 +247,18 @@ pub(crate) fn pile_params(c: &Config, k: &PileKnobs) -> (Value, Value) {
     if let Some(f) = k.hold_factor {
         spin.hold_s *= f;
     }
-    (
-        json!({"seed": seed, "aggregate": aggregate, "contact": contact, "gravity": gravity, "form": form}),
-        json!({"bond_number": a.bond_number, "spin": spin}),
-    )
+    let aggregate_p = rubble_pile::stages::AggregateParams {
+        seed,
+        aggregate,
+        contact,
+        gravity,
+        form,
+    };
+    let spin_p = rubble_pile::stages::SpinParams {
+        bond_number: a.bond_number,
+        spin,
+    };
+    (to_json(&aggregate_p), to_json(&spin_p))
 }
 
 /// The existing stages by (version, params) so that an accuracy run equal to one reuses it.
@@ -550,12 +558,12 @@ pub(crate) fn plan(config: &Config, stages: &[Stage<Config>]) -> Result<Plan> {
         let agg = (
             "aggregate",
             rubble_pile::stages::AGGREGATE_VERSION,
-            rubble_pile::stages::aggregate_stage as RunFn,
+            (|i: &StageInput| rubble_pile::stages::aggregate_stage(i, i.params()?)) as RunFn,
         );
         let spin = (
             "spinup",
             rubble_pile::stages::SPINUP_VERSION,
-            rubble_pile::stages::spin_stage as RunFn,
+            (|i: &StageInput| rubble_pile::stages::spin_stage(i, i.params()?)) as RunFn,
         );
         let mut push =
             |axis: &str, value: Value, fineness: f64, knobs: PileKnobs, out: &mut Vec<AccRun>| {

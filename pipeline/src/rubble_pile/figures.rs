@@ -7,7 +7,7 @@ use glam::DVec3;
 use rubble_dag::{Outputs, StageInput};
 use rubble_experiments::rubble_pile::{BondState, SpinRecord};
 use rubble_figures::{palette, Axis, Figure, Layer};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// Fig. 11's colour for a Bond number, in its caption's order (20 blue, 15 red, 10 green, 1
@@ -23,15 +23,18 @@ pub(crate) fn bond_colour(b: f64) -> palette::Rgb {
 /// Where B = 0 sits on the figure's log B axis (below the smallest Table 1 value).
 pub(crate) const CONTROL_AT_B: f64 = 3.0e-4;
 
+/// What Fig. 11 reads: the style, and the aggregate whose spin histories it draws (its first
+/// seed; none when the profile lists none).
+#[derive(Serialize, Deserialize)]
+pub struct FigPileParams {
+    pub figures: FiguresConfig,
+    pub seed: Option<u64>,
+}
+
 /// Fig. 11 (spin rate against time, every B, the first aggregate) and the failure spins of all
 /// aggregates beside the Drucker–Prager limits of the measured body (`fig11_dp`).
-pub fn fig_rubble_pile(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        figures: FiguresConfig,
-    }
-    let style: P = input.params()?;
-    let style = style.figures;
+pub fn fig_rubble_pile(input: &StageInput, p: FigPileParams) -> Result<Outputs> {
+    let style = p.figures;
     let recs = super::spin_records(input)?;
     let v: RubblePileValues = upstream_values(input, "rubble_pile")?;
     let mut out = Outputs::new();

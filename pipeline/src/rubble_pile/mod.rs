@@ -13,7 +13,6 @@ pub mod values;
 
 use crate::config::Config;
 use rubble_dag::Stage;
-use serde_json::json;
 use stages::*;
 
 /// The stages of the profile's `[rubble_pile]` (none when it is disabled).
@@ -26,27 +25,37 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
     let mut all = vec![];
     for &seed in &rp.seeds {
         let aid = aggregate_id(seed);
-        stages.push(Stage::new(
+        stages.push(Stage::typed(
             aid.clone(),
             AGGREGATE_VERSION,
             format!("§4.4.2: form aggregate {seed} (collapse, settle to E_r)"),
             move |c: &Config| {
                 let r = &c.profile.rubble_pile;
-                json!({"seed": seed, "aggregate": r.aggregate, "contact": r.contact,
-                       "gravity": r.gravity, "form": r.form})
+                AggregateParams {
+                    seed,
+                    aggregate: r.aggregate.clone(),
+                    contact: r.contact,
+                    gravity: r.gravity,
+                    form: r.form.clone(),
+                }
             },
             aggregate_stage,
         ));
         all.push(aid.clone());
         let rid = repose_id(seed);
-        stages.push(Stage::new(
+        stages.push(Stage::typed(
             rid.clone(),
             REPOSE_VERSION,
             format!("§4.4.2: angle of repose of the boulders, column {seed}"),
             move |c: &Config| {
                 let r = &c.profile.rubble_pile;
-                json!({"seed": seed, "aggregate": r.aggregate, "contact": r.contact,
-                       "repose": r.repose, "settle": r.repose_settle})
+                ReposeParams {
+                    seed,
+                    aggregate: r.aggregate.clone(),
+                    contact: r.contact,
+                    repose: r.repose.clone(),
+                    settle: r.repose_settle.clone(),
+                }
             },
             repose_stage,
         ));
@@ -54,11 +63,14 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
         for &b in &rp.bond_numbers {
             let sid = spinup_id(b, seed);
             stages.push(
-                Stage::new(
+                Stage::typed(
                     sid.clone(),
                     SPINUP_VERSION,
                     format!("§4.4.2: spin aggregate {seed} up to failure at B = {b}"),
-                    move |c: &Config| json!({"bond_number": b, "spin": c.profile.rubble_pile.spin}),
+                    move |c: &Config| SpinParams {
+                        bond_number: b,
+                        spin: c.profile.rubble_pile.spin.clone(),
+                    },
                     spin_stage,
                 )
                 .deps(std::slice::from_ref(&aid)),
@@ -66,7 +78,7 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
             all.push(sid);
         }
     }
-    let mut summary = Stage::new(
+    let mut summary = Stage::typed(
         "rubble_pile",
         // v2: the spread of the holds' relaxation ratios (smallest, median, largest). v3: the
         // failure modes from the bond network. v4: Holsapple's full Drucker–Prager limit.
@@ -75,14 +87,17 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
         "§4.4.2: aggregates, Table 1 from the body, failure spins and modes, Drucker–Prager",
         |c: &Config| {
             let r = &c.profile.rubble_pile;
-            json!({"seeds": r.seeds, "bond_numbers": r.bond_numbers,
-                   "step_over_omega_sph": r.spin.step_over_omega_sph,
-                   "failure_mode": r.failure_mode,
-                   "mu": r.contact.mu,
-                   "table1_bond_numbers": c.paper.table1.bond_numbers,
-                   "table1_boulder_radius_m": c.paper.table1.boulder_radius_m,
-                   "table1_boulder_weight_n": c.paper.table1.boulder_weight_n,
-                   "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m})
+            SummaryParams {
+                seeds: r.seeds.clone(),
+                bond_numbers: r.bond_numbers.clone(),
+                step_over_omega_sph: r.spin.step_over_omega_sph,
+                failure_mode: r.failure_mode.clone(),
+                mu: r.contact.mu,
+                table1_bond_numbers: c.paper.table1.bond_numbers.clone(),
+                table1_boulder_radius_m: c.paper.table1.boulder_radius_m,
+                table1_boulder_weight_n: c.paper.table1.boulder_weight_n,
+                s_yy_n_per_m: c.paper.strength.s_yy_n_per_m,
+            }
         },
         summary_stage,
     )
@@ -100,13 +115,16 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
         )
         .collect();
     stages.push(
-        Stage::new(
+        Stage::typed(
             "fig_rubble_pile",
             // v2: the bond network at failure, one picture per B. v3: the full limit at the
             // repose angle; one legend entry for the B > 0 medians.
             3,
             "Fig. 11: spin histories for every B; failure spins beside the Drucker–Prager limits",
-            |c: &Config| json!({"figures": c.paper.figures, "seed": c.profile.rubble_pile.seeds.first()}),
+            |c: &Config| figures::FigPileParams {
+                figures: c.paper.figures.clone(),
+                seed: c.profile.rubble_pile.seeds.first().copied(),
+            },
             figures::fig_rubble_pile,
         )
         .deps(&fig_deps),

@@ -12,7 +12,7 @@ use rubble_experiments::rubble_pile::{
     ModeEvidence, PhysicalMode, PileContact, PileGravity, ReposeOptions, ReposeSpec,
     SpinCheckpoint, SpinOptions, SpinRecord,
 };
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 pub fn aggregate_id(seed: u64) -> String {
@@ -51,16 +51,18 @@ pub(crate) const FORM_CHECKPOINT: &str = "form-checkpoint.json";
 
 pub(crate) const SPIN_CHECKPOINT: &str = "spin-checkpoint.json";
 
-pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        seed: u64,
-        aggregate: AggregateSpec,
-        contact: PileContact,
-        gravity: PileGravity,
-        form: FormOptions,
-    }
-    let p: P = input.params()?;
+/// What forming an aggregate reads: its seed, its boulders, their contact law and gravity,
+/// and how it is formed.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct AggregateParams {
+    pub seed: u64,
+    pub aggregate: AggregateSpec,
+    pub contact: PileContact,
+    pub gravity: PileGravity,
+    pub form: FormOptions,
+}
+
+pub(crate) fn aggregate_stage(input: &StageInput, p: AggregateParams) -> Result<Outputs> {
     input.progress.set_length(rubble_dag::FRACTION_STEPS);
     let mut sink = StageCheckpoints::new(input, FORM_CHECKPOINT);
     let resume = sink.resume(
@@ -118,13 +120,14 @@ pub(crate) fn aggregate_stage(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-pub(crate) fn spin_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        bond_number: f64,
-        spin: SpinOptions,
-    }
-    let p: P = input.params()?;
+/// What a spin-up reads: its Bond number and the spin protocol.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct SpinParams {
+    pub bond_number: f64,
+    pub spin: SpinOptions,
+}
+
+pub(crate) fn spin_stage(input: &StageInput, p: SpinParams) -> Result<Outputs> {
     let aid = input
         .upstream
         .keys()
@@ -206,18 +209,20 @@ pub fn repose_id(seed: u64) -> String {
 
 pub(crate) const REPOSE_VERSION: u32 = 1;
 
+/// What the repose column reads: its seed, the aggregate's boulders and contact law, the
+/// column and how its deposit comes to rest.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct ReposeParams {
+    pub seed: u64,
+    pub aggregate: AggregateSpec,
+    pub contact: PileContact,
+    pub repose: ReposeSpec,
+    pub settle: ReposeOptions,
+}
+
 /// The boulders' angle of repose (the bulk friction angle of the Drucker–Prager limit): a
 /// column of the aggregate's boulders, with its contact law, collapsed on a rough floor.
-pub(crate) fn repose_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        seed: u64,
-        aggregate: AggregateSpec,
-        contact: PileContact,
-        repose: ReposeSpec,
-        settle: ReposeOptions,
-    }
-    let p: P = input.params()?;
+pub(crate) fn repose_stage(input: &StageInput, p: ReposeParams) -> Result<Outputs> {
     input.progress.set_length(rubble_dag::FRACTION_STEPS);
     let r = rubble_experiments::rubble_pile::repose(
         &p.aggregate,
@@ -304,20 +309,22 @@ pub(crate) fn differs(a: &[f64], b: &[f64], step: f64) -> Option<bool> {
     Some((ma - mb).abs() > step + 2.0 * (va + vb).sqrt())
 }
 
-pub(crate) fn summary_stage(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        seeds: Vec<u64>,
-        bond_numbers: Vec<f64>,
-        step_over_omega_sph: f64,
-        failure_mode: rubble_experiments::rubble_pile::ModeRules,
-        mu: f64,
-        table1_bond_numbers: Vec<f64>,
-        table1_boulder_radius_m: f64,
-        table1_boulder_weight_n: f64,
-        s_yy_n_per_m: f64,
-    }
-    let p: P = input.params()?;
+/// What the rubble-pile summary reads: the runs, the kick size, the mode rules, μ, and the
+/// paper's Table 1 and s_yy that it compares with.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct SummaryParams {
+    pub seeds: Vec<u64>,
+    pub bond_numbers: Vec<f64>,
+    pub step_over_omega_sph: f64,
+    pub failure_mode: rubble_experiments::rubble_pile::ModeRules,
+    pub mu: f64,
+    pub table1_bond_numbers: Vec<f64>,
+    pub table1_boulder_radius_m: f64,
+    pub table1_boulder_weight_n: f64,
+    pub s_yy_n_per_m: f64,
+}
+
+pub(crate) fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outputs> {
     let aggs: Vec<AggregateValues> = p
         .seeds
         .iter()
