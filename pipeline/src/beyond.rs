@@ -88,17 +88,18 @@ fn short_name(b: &Value, id: &str) -> String {
     }
 }
 
-#[derive(Deserialize)]
-struct P {
-    bodies: Value,
-    laws: Value,
-    s_yy_n_per_m: f64,
+/// What the beyond-the-paper stage reads: the bodies and laws files as parsed (or the error
+/// that fails the stage), the printed s_yy and the fallback density.
+#[derive(Serialize, Deserialize)]
+pub struct BeyondParams {
+    pub bodies: Value,
+    pub laws: Value,
+    pub s_yy_n_per_m: f64,
     /// Where a body has no published density: the population's bulk density, ±25 %.
-    default_density_kg_m3: f64,
+    pub default_density_kg_m3: f64,
 }
 
-pub fn beyond(input: &StageInput) -> Result<Outputs> {
-    let p: P = input.params()?;
+pub fn beyond(_input: &StageInput, p: BeyondParams) -> Result<Outputs> {
     if let Some(e) = p.bodies.get("error").and_then(Value::as_str) {
         bail!("{e}");
     }
@@ -293,12 +294,13 @@ pub fn beyond(input: &StageInput) -> Result<Outputs> {
 
 /// The paper's Fig. 12 axes with the bodies marked (error bars over their published diameter
 /// range) and the strength curves of the failure stage.
-pub fn fig_beyond(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct F {
-        figures: FiguresConfig,
-    }
-    let style: F = input.params()?;
+/// What the beyond figure reads: the style.
+#[derive(Serialize, Deserialize)]
+pub struct FigBeyondParams {
+    pub figures: FiguresConfig,
+}
+
+pub fn fig_beyond(input: &StageInput, style: FigBeyondParams) -> Result<Outputs> {
     let v: BeyondValues = crate::output::upstream_values(input, "beyond")?;
     let fail: crate::table1_failure::FailureValues =
         crate::output::upstream_values(input, "failure")?;

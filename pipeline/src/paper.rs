@@ -4,14 +4,12 @@
 //! its upstream stages and its data files. Bump its version when its semantics change.
 
 use crate::config::Config;
-use crate::output::to_json;
 use crate::{
     accuracy, bridges, pond, population, report, rubble_pile, size_strength, table1_failure,
 };
 use anyhow::Result;
 use rubble_dag::{Dag, DataResolver, Stage};
 use rubble_population::Manifest;
-use serde_json::json;
 use std::path::PathBuf;
 
 /// The DAG of the paper, in reading order. The simulation stages depend on the profile (which
@@ -48,82 +46,89 @@ pub(crate) fn analytic_stages(config: &Config) -> Vec<Stage<Config>> {
         report_optional.extend(["accuracy", "fig_accuracy"]);
     }
     vec![
-        Stage::new(
+        Stage::typed(
             "size_distribution",
             1,
             "Appendix + §2.3: 1/d³ size-distribution numbers, Fig. 2 curves",
-            |c: &Config| to_json(&c.paper.size_distribution),
+            |c: &Config| c.paper.size_distribution.clone(),
             size_strength::size_distribution,
         ),
-        Stage::new(
+        Stage::typed(
             "strength",
             1,
             "§3.2, §4.3, §6: ideal and corrected strength laws, grain-size predictions",
-            |c: &Config| to_json(&c.paper.strength),
+            |c: &Config| c.paper.strength.clone(),
             size_strength::strength,
         ),
-        Stage::new(
+        Stage::typed(
             "table1",
             1,
             "§4.4.2 Table 1: Bond number, cohesive force, mean grain radius",
-            |c: &Config| json!({"table1": c.paper.table1, "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m}),
+            |c: &Config| table1_failure::Table1Params {
+                table1: c.paper.table1.clone(),
+                s_yy_n_per_m: c.paper.strength.s_yy_n_per_m,
+            },
             table1_failure::table1,
         ),
-        Stage::new(
+        Stage::typed(
             "failure",
             2, // v2: the escape criterion against the secondary/primary size ratio
             "§5–6.1: ellipsoid gravity, Drucker–Prager spin limits, escape cut-offs",
-            |c: &Config| json!({"failure": c.paper.failure}),
+            |c: &Config| table1_failure::FailureParams {
+                failure: c.paper.failure.clone(),
+            },
             table1_failure::failure,
         ),
-        Stage::new(
+        Stage::typed(
             "population",
             4, // v4: the §6 statements with a number; v3: tumbler codes read as the LCDB README defines them, Fig. 14 counted under each reading
             "LCDB spin/size selections, counts, 2008 TC3 strength",
-            |c: &Config| {
-                json!({"population": c.paper.population,
-                       "bulk_density_kg_m3": c.paper.failure.bulk_density_kg_m3})
+            |c: &Config| population::PopulationParams {
+                population: c.paper.population.clone(),
+                bulk_density_kg_m3: c.paper.failure.bulk_density_kg_m3,
             },
             population::population,
         )
         .deps(&["failure"])
         .data(&[config.paper.population.dataset.as_str()]),
-        Stage::new(
+        Stage::typed(
             "beyond",
             3, // v3: every value's source; v2: the size-independent cohesion law
             "Beyond the paper: its strength model against bodies measured since 2014",
-            |c: &Config| {
-                json!({"bodies": crate::beyond::bodies_params(&c.root),
-                       "laws": crate::beyond::laws_params(&c.root),
-                       "s_yy_n_per_m": c.paper.strength.s_yy_n_per_m,
-                       "default_density_kg_m3": c.paper.failure.bulk_density_kg_m3})
+            |c: &Config| crate::beyond::BeyondParams {
+                bodies: crate::beyond::bodies_params(&c.root),
+                laws: crate::beyond::laws_params(&c.root),
+                s_yy_n_per_m: c.paper.strength.s_yy_n_per_m,
+                default_density_kg_m3: c.paper.failure.bulk_density_kg_m3,
             },
             crate::beyond::beyond,
         ),
-        Stage::new(
+        Stage::typed(
             "fig_beyond",
             1,
             "Beyond the paper: the bodies on Fig. 12's axes with the strength curves",
-            |c: &Config| json!({"figures": c.paper.figures}),
+            |c: &Config| crate::beyond::FigBeyondParams {
+                figures: c.paper.figures.clone(),
+            },
             crate::beyond::fig_beyond,
         )
         .deps(&["beyond", "failure"]),
-        Stage::new(
+        Stage::typed(
             "fig_size_distribution",
             2, // v2: headroom for the legend
             "Fig. 2: ideal cumulative weight fractions",
-            |c: &Config| to_json(&c.paper.figures),
+            |c: &Config| c.paper.figures.clone(),
             size_strength::fig_size_distribution,
         )
         .deps(&["size_distribution"]),
-        Stage::new(
+        Stage::typed(
             "fig_population",
             2, // v2: distinct damping-time lines; Fig. 13 with the 25 Pa curve
             "Figs. 1, 12, 13, 14: spin/size populations with strength curves",
-            |c: &Config| {
-                json!({"figures": c.paper.figures,
-                       "binary_strengths": c.paper.failure.binary_strengths,
-                       "tumbler_strengths": c.paper.failure.tumbler_strengths})
+            |c: &Config| population::PopulationFigureParams {
+                figures: c.paper.figures.clone(),
+                binary_strengths: c.paper.failure.binary_strengths.clone(),
+                tumbler_strengths: c.paper.failure.tumbler_strengths.clone(),
             },
             population::fig_population,
         )

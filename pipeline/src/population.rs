@@ -14,7 +14,8 @@ use rubble_population::{
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-#[derive(Deserialize)]
+/// What the population stage reads: its selections and the bulk density of the limits.
+#[derive(Serialize, Deserialize)]
 pub struct PopulationParams {
     pub population: PopulationConfig,
     pub bulk_density_kg_m3: f64,
@@ -29,8 +30,7 @@ pub(crate) fn points(sel: &Selection) -> Value {
     })
 }
 
-pub fn population(input: &StageInput) -> Result<Outputs> {
-    let p: PopulationParams = input.params()?;
+pub fn population(input: &StageInput, p: PopulationParams) -> Result<Outputs> {
     let c = &p.population;
     let path = input.data_path(&c.dataset)?;
     input.progress.set_message("parsing LCDB");
@@ -162,11 +162,12 @@ pub fn population(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-#[derive(Deserialize)]
-pub(crate) struct PopulationFigureParams {
-    figures: FiguresConfig,
-    binary_strengths: Vec<String>,
-    tumbler_strengths: Vec<String>,
+/// What Figs. 1 and 12–14 read: the style and the strength curves each draws.
+#[derive(Serialize, Deserialize)]
+pub struct PopulationFigureParams {
+    pub figures: FiguresConfig,
+    pub binary_strengths: Vec<String>,
+    pub tumbler_strengths: Vec<String>,
 }
 
 /// Spin/size axes shared by Figs. 1 and 12–14 (Pravec & Harris convention).
@@ -329,8 +330,7 @@ pub(crate) fn strength_lines(curves: &[LabelledCurve], only: Option<&[String]>) 
     layers
 }
 
-pub fn fig_population(input: &StageInput) -> Result<Outputs> {
-    let p: PopulationFigureParams = input.params()?;
+pub fn fig_population(input: &StageInput, p: PopulationFigureParams) -> Result<Outputs> {
     let pts: Value = input.upstream_json("population", "points.json")?;
     let fail: FailureValues = upstream_values(input, "failure")?;
     let size = (p.figures.width_px, p.figures.height_px);

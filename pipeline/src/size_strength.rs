@@ -9,8 +9,7 @@ use rubble_dag::{Outputs, StageInput};
 use rubble_figures::{palette, Axis, Figure, Layer};
 use serde::{Deserialize, Serialize};
 
-pub fn size_distribution(input: &StageInput) -> Result<Outputs> {
-    let c: SizeDistributionConfig = input.params()?;
+pub fn size_distribution(_input: &StageInput, c: SizeDistributionConfig) -> Result<Outputs> {
     let distributions = c
         .smallest_radii_m
         .iter()
@@ -62,8 +61,7 @@ pub fn size_distribution(input: &StageInput) -> Result<Outputs> {
     }))
 }
 
-pub fn strength(input: &StageInput) -> Result<Outputs> {
-    let c: StrengthConfig = input.params()?;
+pub fn strength(_input: &StageInput, c: StrengthConfig) -> Result<Outputs> {
     let s_y = strength::ideal_strength_coefficient(
         c.hamaker_n_per_m,
         c.coordination_number,
@@ -126,8 +124,7 @@ pub fn strength(input: &StageInput) -> Result<Outputs> {
     }))
 }
 
-pub fn fig_size_distribution(input: &StageInput) -> Result<Outputs> {
-    let style: FiguresConfig = input.params()?;
+pub fn fig_size_distribution(input: &StageInput, style: FiguresConfig) -> Result<Outputs> {
     let v: SizeDistributionValues = upstream_values(input, "size_distribution")?;
     let mut layers = vec![];
     for (i, c) in v.fig2_weight_fraction.iter().enumerate() {

@@ -10,14 +10,14 @@ use rubble_dag::{Outputs, StageInput};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-#[derive(Deserialize)]
+/// What Table 1 reads: its printed columns and the corrected s_yy.
+#[derive(Serialize, Deserialize)]
 pub struct Table1Params {
     pub table1: Table1Config,
     pub s_yy_n_per_m: f64,
 }
 
-pub fn table1(input: &StageInput) -> Result<Outputs> {
-    let p: Table1Params = input.params()?;
+pub fn table1(_input: &StageInput, p: Table1Params) -> Result<Outputs> {
     let t = &p.table1;
     let rows = table1::table1_rows(
         &t.bond_numbers,
@@ -58,13 +58,16 @@ pub fn table1(input: &StageInput) -> Result<Outputs> {
     Ok(out)
 }
 
-#[derive(Deserialize)]
+/// What the failure stage reads: the ellipsoids, strengths and escape criterion of §5–6.1.
+#[derive(Serialize, Deserialize)]
 pub struct FailureParams {
     pub failure: FailureConfig,
 }
 
-pub fn failure(input: &StageInput) -> Result<Outputs> {
-    let FailureParams { failure: c } = input.params()?;
+pub fn failure(
+    _input: &StageInput,
+    FailureParams { failure: c }: FailureParams,
+) -> Result<Outputs> {
     let strength_of = |label: &str| -> Result<f64> {
         c.strengths
             .iter()
