@@ -1,7 +1,8 @@
-//! The paper's DAG in reading order, and the data resolver. To add a stage: write `fn(&StageInput)
-//! -> Result<Outputs>` in its section's module, then register it in that section's `stages` with
-//! the projection of the config it reads (only what it reads: that projection is its cache key),
-//! its upstream stages and its data files. Bump its version when its semantics change.
+//! The paper's DAG in reading order, and the data resolver. To add a stage: write its params type
+//! (serde, only what it reads: its JSON is the cache key) and `fn(&StageInput, Params) ->
+//! Result<Outputs>` in its section's module, then register it with `Stage::typed` in that
+//! section's `stages`, with the projection that builds the params from the config, its upstream
+//! stages and its data files. Bump its version when its semantics change.
 
 use crate::config::Config;
 use crate::{

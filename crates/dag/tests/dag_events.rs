@@ -517,3 +517,73 @@ fn an_object_deleted_mid_run_fails_only_the_stage_that_needs_it() {
     );
     assert_eq!(r.outcome("b"), Some(&Outcome::Ran { rebuilt: None }));
 }
+
+/// A typed stage's key is its params type as JSON (an unset optional key left out), and its run
+/// receives that same value back; a change in a field the type holds re-runs it.
+#[test]
+fn a_typed_stage_is_keyed_by_and_handed_its_params_type() {
+    #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct P {
+        width_m: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        label: Option<String>,
+    }
+    let seen = Arc::new(std::sync::Mutex::new(vec![]));
+    let record = seen.clone();
+    let dag = Dag::new(vec![Stage::typed(
+        "t",
+        1,
+        "typed",
+        |cfg: &Value| P {
+            width_m: cfg["w"].as_f64().unwrap(),
+            label: cfg["label"].as_str().map(String::from),
+        },
+        move |_, p: P| {
+            let bytes = serde_json::to_vec(&p).unwrap();
+            record.lock().unwrap().push(p);
+            Ok(Outputs::from([("p.json".to_string(), bytes)]))
+        },
+    )])
+    .unwrap();
+    let stage = &dag.stages()[0];
+    assert_eq!((stage.params)(&json!({"w": 2.0})), json!({"width_m": 2.0}));
+    assert_eq!(
+        (stage.params)(&json!({"w": 2.0, "label": "x"})),
+        json!({"width_m": 2.0, "label": "x"})
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::open(dir.path()).unwrap();
+    let r = dag
+        .run(&json!({"w": 2.0}), &cache, &NoData, &opts(&[]))
+        .unwrap();
+    assert_eq!(r.ran(), vec!["t"]);
+    let again = dag
+        .run(&json!({"w": 2.0, "unread": 1}), &cache, &NoData, &opts(&[]))
+        .unwrap();
+    assert!(
+        again.ran().is_empty(),
+        "a key the type does not hold is not in the key"
+    );
+    let r = dag
+        .run(
+            &json!({"w": 2.0, "label": "x"}),
+            &cache,
+            &NoData,
+            &opts(&[]),
+        )
+        .unwrap();
+    assert_eq!(r.ran(), vec!["t"]);
+    let seen = seen.lock().unwrap();
+    let want = [
+        P {
+            width_m: 2.0,
+            label: None,
+        },
+        P {
+            width_m: 2.0,
+            label: Some("x".into()),
+        },
+    ];
+    assert_eq!(*seen, want);
+}

@@ -5,7 +5,7 @@ use crate::output::{emit, upstream_values, FiguresConfig};
 use anyhow::Result;
 use rubble_dag::{Outputs, StageInput};
 use rubble_figures::{palette, Axis, Figure, Layer};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// Points not dominated in (cost, error): sorted by cost, each with less error than
@@ -65,12 +65,13 @@ pub(crate) const NOISE: f64 = std::f64::consts::SQRT_2;
 /// The floor of the error axis: a reference run (error 0 by definition) is drawn on it.
 pub(crate) const ERROR_FLOOR: f64 = 1e-3;
 
-pub(crate) fn fig_accuracy(input: &StageInput) -> Result<Outputs> {
-    #[derive(Deserialize)]
-    struct P {
-        figures: FiguresConfig,
-    }
-    let style: P = input.params()?;
+/// What the accuracy figure reads: the style.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct FigAccuracyParams {
+    pub figures: FiguresConfig,
+}
+
+pub(crate) fn fig_accuracy(input: &StageInput, style: FigAccuracyParams) -> Result<Outputs> {
     let values: AccuracyValues = upstream_values(input, "accuracy")?;
     let timing: Value = input.upstream_json("accuracy", "timing.json")?;
     let mut out = Outputs::new();

@@ -719,19 +719,23 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
             }
         }
     }
-    let params = json!({
-        "bridge_system": config.profile.bridges.gravity_check.system,
-        "bridge_runs": bruns, "bridge_spread": bspread,
-        "pile_runs": pruns, "pile_spread": pspread,
-        "pile_bond_number": acc.pile.bond_number,
-        "pile_kick_over_omega_sph": config.profile.rubble_pile.spin.step_over_omega_sph,
-        "analytic": acc.analytic,
-        "timing": acc.timing,
-        "size_distribution": {"largest_radius_m": config.paper.size_distribution.largest_radius_m,
-                              "smallest_radii_m": config.paper.size_distribution.smallest_radii_m},
-    });
+    let params = StudyParams {
+        bridge_system: config.profile.bridges.gravity_check.system.clone(),
+        bridge_runs: bruns,
+        bridge_spread: bspread,
+        pile_runs: pruns,
+        pile_spread: pspread,
+        pile_bond_number: acc.pile.bond_number,
+        pile_kick_over_omega_sph: config.profile.rubble_pile.spin.step_over_omega_sph,
+        analytic: acc.analytic.clone(),
+        timing: acc.timing.clone(),
+        size_distribution: SizeParams {
+            largest_radius_m: config.paper.size_distribution.largest_radius_m,
+            smallest_radii_m: config.paper.size_distribution.smallest_radii_m.clone(),
+        },
+    };
     stages.push(
-        Stage::new(
+        Stage::typed(
             "accuracy",
             // v2: the body-size axis leaves the bulk radius out of its errors.
             // v3: the bridge radius and yield stress at the mid-plane section.
@@ -743,12 +747,14 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
         .deps(&deps),
     );
     stages.push(
-        Stage::new(
+        Stage::typed(
             "fig_accuracy",
             // v4: headroom above the points for the legend (v2, v3: trials never committed).
             4,
             "error against cost in time (log–log) per knob, with the Pareto front",
-            |c: &Config| json!({"figures": c.paper.figures}),
+            |c: &Config| figures::FigAccuracyParams {
+                figures: c.paper.figures.clone(),
+            },
             fig_accuracy,
         )
         .deps(&["accuracy"]),
@@ -756,7 +762,9 @@ pub fn stages(config: &Config, existing: &[Stage<Config>]) -> Result<Vec<Stage<C
     Ok(stages)
 }
 
-#[derive(Deserialize)]
+/// What the study reads: every run it compares (by axis), the spin-up's B and kick, and the
+/// analytic knobs with their timing.
+#[derive(Clone, Serialize, Deserialize)]
 pub(crate) struct StudyParams {
     bridge_system: String,
     bridge_runs: Vec<AccRun>,
@@ -770,7 +778,7 @@ pub(crate) struct StudyParams {
     size_distribution: SizeParams,
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Serialize, Deserialize)]
 pub(crate) struct SizeParams {
     largest_radius_m: f64,
     smallest_radii_m: Vec<f64>,
@@ -1199,8 +1207,7 @@ pub(crate) fn analytic(
     ))
 }
 
-pub(crate) fn accuracy_stage(input: &StageInput) -> Result<Outputs> {
-    let p: StudyParams = input.params()?;
+pub(crate) fn accuracy_stage(input: &StageInput, p: StudyParams) -> Result<Outputs> {
     let mut timing = json!({});
     let mut bridge = None;
     if !p.bridge_runs.is_empty() {
