@@ -12,7 +12,6 @@ use rubble_population::{
     TumblerRule,
 };
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
 
 /// What the population stage reads: its selections and the bulk density of the limits.
 #[derive(Serialize, Deserialize)]
@@ -21,13 +20,39 @@ pub struct PopulationParams {
     pub bulk_density_kg_m3: f64,
 }
 
-pub(crate) fn points(sel: &Selection) -> Value {
-    json!({
-        "rule": sel.rule,
-        "count": sel.count(),
-        // [diameter_km, period_h] pairs in table order.
-        "points": sel.points.iter().map(|p| [p.diameter_km, p.period_h]).collect::<Vec<_>>(),
-    })
+/// `points.json`: the selections the figures draw. Fields in key order, so the file is the
+/// canonical JSON it has always been.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PointsFile {
+    pub all: PointSet,
+    pub binaries: PointSet,
+    /// 2008 TC3's [diameter_km, period_h] (NaN where unknown).
+    #[serde(deserialize_with = "rubble_experiments::json_nan::f64s_or_nan")]
+    pub tc3: Vec<f64>,
+    pub tumblers: PointSet,
+}
+
+/// One selection's points.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PointSet {
+    pub count: usize,
+    /// [diameter_km, period_h] pairs in table order.
+    pub points: Vec<[f64; 2]>,
+    pub rule: String,
+}
+
+pub(crate) fn points(sel: &Selection) -> PointSet {
+    PointSet {
+        count: sel.count(),
+        points: sel
+            .points
+            .iter()
+            .map(|p| [p.diameter_km, p.period_h])
+            .collect(),
+        rule: sel.rule.clone(),
+    }
 }
 
 pub fn population(input: &StageInput, p: PopulationParams) -> Result<Outputs> {
@@ -156,8 +181,12 @@ pub fn population(input: &StageInput, p: PopulationParams) -> Result<Outputs> {
         },
     };
     let mut out = values_output(&values);
-    let pts = json!({"all": points(&all), "binaries": points(&binaries), "tumblers": points(&tumblers),
-                     "tc3": [d_km, p_h]});
+    let pts = PointsFile {
+        all: points(&all),
+        binaries: points(&binaries),
+        tc3: vec![d_km, p_h],
+        tumblers: points(&tumblers),
+    };
     out.insert("points.json".into(), serde_json::to_vec(&pts)?);
     Ok(out)
 }
@@ -285,20 +314,12 @@ fn section6_claims(all: &Selection, tumblers: &Selection, rho: f64) -> Result<Se
     })
 }
 
-pub(crate) fn scatter(label: String, pts: &Value, color: palette::Rgb, marker_px: u32) -> Layer {
-    let points = pts["points"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|p| {
-                    Some((
-                        p[0].as_f64()?,
-                        spin::period_h_to_rev_per_day(p[1].as_f64()?),
-                    ))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+pub(crate) fn scatter(label: String, pts: &PointSet, color: palette::Rgb, marker_px: u32) -> Layer {
+    let points = pts
+        .points
+        .iter()
+        .map(|&[d_km, p_h]| (d_km, spin::period_h_to_rev_per_day(p_h)))
+        .collect();
     Layer::Scatter {
         label,
         points,
@@ -331,7 +352,8 @@ pub(crate) fn strength_lines(curves: &[LabelledCurve], only: Option<&[String]>) 
 }
 
 pub fn fig_population(input: &StageInput, p: PopulationFigureParams) -> Result<Outputs> {
-    let pts: Value = input.upstream_json("population", "points.json")?;
+    let pts: PointsFile = serde_json::from_slice(input.upstream_file("population", "points.json")?)
+        .context("population: points.json")?;
     let fail: FailureValues = upstream_values(input, "failure")?;
     let size = (p.figures.width_px, p.figures.height_px);
     let axes = || {
@@ -340,27 +362,26 @@ pub fn fig_population(input: &StageInput, p: PopulationFigureParams) -> Result<O
             Axis::log("Spin rate [rev/day]", RATE_RANGE.0, RATE_RANGE.1),
         )
     };
-    let n = |k: &str| pts[k]["count"].as_u64().unwrap_or(0);
     let all = |marker| {
         scatter(
-            format!("LCDB asteroids ({})", n("all")),
-            &pts["all"],
+            format!("LCDB asteroids ({})", pts.all.count),
+            &pts.all,
             palette::ALL_ASTEROIDS,
             marker,
         )
     };
     let binaries = |marker| {
         scatter(
-            format!("binaries, U = 3 ({})", n("binaries")),
-            &pts["binaries"],
+            format!("binaries, U = 3 ({})", pts.binaries.count),
+            &pts.binaries,
             palette::BINARIES,
             marker,
         )
     };
     let tumblers = |marker| {
         scatter(
-            format!("tumblers ({})", n("tumblers")),
-            &pts["tumblers"],
+            format!("tumblers ({})", pts.tumblers.count),
+            &pts.tumblers,
             palette::TUMBLERS,
             marker,
         )
@@ -441,8 +462,12 @@ pub fn fig_population(input: &StageInput, p: PopulationFigureParams) -> Result<O
         &fail.spin_limits,
         Some(&p.tumbler_strengths),
     ));
-    let tc3 = &pts["tc3"];
-    if let (Some(d), Some(ph)) = (tc3[0].as_f64(), tc3[1].as_f64()) {
+    if let [d, ph] = pts.tc3[..]
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect::<Vec<_>>()[..]
+    {
         layers.push(Layer::Marker {
             label: "2008 TC3".into(),
             point: (d, spin::period_h_to_rev_per_day(ph)),

@@ -182,15 +182,16 @@ mod tests {
             at(25.0, 0.0, -0.06, 0.007),
             ramp,
         ];
-        let h = zero_pull_hold(&pushing);
-        assert_eq!(h["samples"], 2);
-        assert_eq!(h["pushed_out"], true);
-        assert!((h["rise_speed_m_s"].as_f64().unwrap() - 0.003 / 4.0).abs() < 1e-15);
-        assert_eq!(h["max_regolith_tension_n"], -0.06);
+        let h = zero_pull_hold(&pushing).unwrap();
+        assert_eq!(h.samples, 2);
+        assert!(h.pushed_out);
+        assert!((h.rise_speed_m_s - 0.003 / 4.0).abs() < 1e-15);
+        assert_eq!(h.max_regolith_tension_n, -0.06);
+        assert_eq!(h.rise_at_ramp_start_m, 0.007);
         let held = vec![at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, 1e-4, 0.0041)];
-        assert_eq!(zero_pull_hold(&held)["pushed_out"], false);
+        assert!(!zero_pull_hold(&held).unwrap().pushed_out);
         let sinking = vec![at(21.0, 0.0, -0.09, 0.004), at(25.0, 0.0, -0.01, 0.003)];
-        assert_eq!(zero_pull_hold(&sinking)["pushed_out"], false);
-        assert_eq!(zero_pull_hold(&[unload, ramp]), Value::Null);
+        assert!(!zero_pull_hold(&sinking).unwrap().pushed_out);
+        assert_eq!(zero_pull_hold(&[unload, ramp]), None);
     }
 }

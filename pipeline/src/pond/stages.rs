@@ -14,7 +14,6 @@ use rubble_experiments::pond::{
     PrepareOptions, PullOptions, PullSample,
 };
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
 
 pub fn settle_id(radius_m: f64, seed: u64) -> String {
     format!("pond_settle.R{radius_m}.s{seed}")
@@ -230,10 +229,10 @@ pub(crate) fn seeds_of<'a>(
 /// every sample of the hold (largest regolith tension < 0) while the boulder rises, the bed
 /// pushes it out with no pull at all, and the onset read later, on the ramp's first steps, is an
 /// upper bound of a detachment force that is ≤ 0. Null for a record without such samples.
-pub(crate) fn zero_pull_hold(samples: &[PullSample]) -> Value {
+pub(crate) fn zero_pull_hold(samples: &[PullSample]) -> Option<Hold> {
     let hold: Vec<&PullSample> = samples.iter().filter(|s| s.delta_f_n == 0.0).collect();
     let (Some(first), Some(last)) = (hold.first(), hold.last()) else {
-        return Value::Null;
+        return None;
     };
     let max_tension = hold
         .iter()
@@ -244,14 +243,28 @@ pub(crate) fn zero_pull_hold(samples: &[PullSample]) -> Value {
     } else {
         f64::NAN
     };
-    json!({
-        "samples": hold.len(),
-        "t_s": [first.t_s, last.t_s],
-        "rise_m": [first.rise_m, last.rise_m],
-        "rise_speed_m_s": rise_speed,
-        "max_regolith_tension_n": max_tension,
-        "pushed_out": max_tension < 0.0 && rise_speed > 0.0,
+    Some(Hold {
+        samples: hold.len(),
+        rise_at_ramp_start_m: last.rise_m,
+        rise_speed_m_s: rise_speed,
+        max_regolith_tension_n: max_tension,
+        pushed_out: max_tension < 0.0 && rise_speed > 0.0,
     })
+}
+
+/// One pull's hold at zero net pull (see [`zero_pull_hold`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Hold {
+    /// Samples in the hold.
+    pub samples: usize,
+    /// The boulder's rise at the hold's last sample, where the ramp starts \[m\].
+    pub rise_at_ramp_start_m: f64,
+    /// Its mean rise speed over the hold \[m/s\]; NaN for a one-sample hold.
+    pub rise_speed_m_s: f64,
+    /// The largest regolith tension over the hold \[N\] (< 0: the bed pushes).
+    pub max_regolith_tension_n: f64,
+    /// Pushed up with no pull at all: the tension stayed negative and the boulder rose.
+    pub pushed_out: bool,
 }
 
 /// What the pond summary reads. The check seeds are in the key only where there is a check
@@ -270,9 +283,12 @@ pub(crate) struct SummaryParams {
 pub(crate) fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outputs> {
     let pull_values =
         |r: f64, s: u64, f: f64| upstream_values::<PondPullValues>(input, &pull_id(r, s, f));
-    let col = |vs: &[Value], ptr: &str| -> Vec<f64> {
-        vs.iter()
-            .filter_map(|v| v.pointer(ptr).and_then(Value::as_f64))
+    // Over the pulls that had a hold, the finite values (NaN is no measurement).
+    let col = |hs: &[Option<Hold>], f: fn(&Hold) -> f64| -> Vec<f64> {
+        hs.iter()
+            .flatten()
+            .map(f)
+            .filter(|x| x.is_finite())
             .collect()
     };
     // Over the pulls that measured it (a NaN is JSON null, which the old reading skipped too).
@@ -292,7 +308,7 @@ pub(crate) fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outp
         struct Samples {
             samples: Vec<PullSample>,
         }
-        let holds: Vec<Value> = seeds
+        let holds: Vec<Option<Hold>> = seeds
             .iter()
             .map(|&s| {
                 let rec: Samples = serde_json::from_slice(
@@ -313,13 +329,10 @@ pub(crate) fn summary_stage(input: &StageInput, p: SummaryParams) -> Result<Outp
             all_settled: vs.iter().all(|v| v.settled_pond),
             onsets_found: onset.len(),
             zero_pull: ZeroPull {
-                max_regolith_tension_n: Sample::of(&col(&holds, "/max_regolith_tension_n")),
-                rise_speed_m_s: Sample::of(&col(&holds, "/rise_speed_m_s")),
-                rise_at_ramp_start_m: Sample::of(&col(&holds, "/rise_m/1")),
-                pushed_out: holds
-                    .iter()
-                    .filter(|h| h["pushed_out"] == json!(true))
-                    .count(),
+                max_regolith_tension_n: Sample::of(&col(&holds, |h| h.max_regolith_tension_n)),
+                rise_speed_m_s: Sample::of(&col(&holds, |h| h.rise_speed_m_s)),
+                rise_at_ramp_start_m: Sample::of(&col(&holds, |h| h.rise_at_ramp_start_m)),
+                pushed_out: holds.iter().flatten().filter(|h| h.pushed_out).count(),
                 pulls: holds.len(),
             },
         });
