@@ -68,9 +68,7 @@ impl GravityTerm {
                 "finite and >= 0 (m)",
             ));
         }
-        if self.refresh_every == 0 {
-            return Err(invalid("gravity.refresh_every", 0, "integer >= 1 (steps)"));
-        }
+        // The mode and refresh interval are checked where they are defined, in rubble-gravity.
         let cfg = rubble_gravity::GravityConfig {
             g: self.g,
             softening_m: self.softening_m,

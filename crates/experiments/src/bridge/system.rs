@@ -281,9 +281,7 @@ impl BridgeSystem {
                 ),
             ));
         }
-        if self.gravity.refresh_every == 0 {
-            return Err(invalid("gravity.refresh_every", 0, "integer >= 1 (steps)"));
-        }
+        self.gravity.validate()?;
         let sites = self.sites_per_layer();
         if self.grains_per_layer == 0 || self.grains_per_layer > sites {
             return Err(invalid(
