@@ -70,7 +70,6 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                         settled.id()
                     )
                 })?;
-                let sys = system;
                 // A cohesion-ramp run settles with the ramp in its settle options.
                 let ramp = match settled.variant {
                     Variant::CohesionRamp(t) => t,
@@ -84,7 +83,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                         let mut settle = c.profile.bridges.settle.clone();
                         settle.cohesion_ramp_s = ramp;
                         SettleParams {
-                            system: sys.clone(),
+                            system: system.clone(),
                             contact: settled.contact(&c.profile.bridges),
                             settle,
                         }
