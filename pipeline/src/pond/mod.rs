@@ -126,7 +126,6 @@ pub fn stages(config: &Config) -> Vec<Stage<Config>> {
 mod tests {
     use super::*;
     use rubble_experiments::pond::PullSample;
-    use serde_json::Value;
 
     /// `check_seeds` gives the containers after the first their own seeds (the paper profile's
     /// 0.7 m check runs one), and the first container keeps `seeds` and its rate check.
