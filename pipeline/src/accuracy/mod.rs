@@ -169,7 +169,7 @@ pub(crate) fn bridge_params(c: &Config, knobs: &BridgeKnobs, seed: u64) -> Resul
     let pull_p = bridges::stages::PullParams {
         cs: 1.0,
         pull: b.pull.clone(),
-        analysis: b.analysis.clone(),
+        analysis: b.analysis,
         mu: None,
         ramp_interval_factor: None,
         friction_cap: None,

@@ -46,7 +46,7 @@ impl AggParams {
                 gravity_check: b.gravity_check.clone(),
                 preparation_check: b.preparation_check.clone(),
                 gravity: b.gravity,
-                gravity_large: b.gravity_large.clone(),
+                gravity_large: b.gravity_large,
                 seeds: b.seeds.clone(),
                 fidelity: b.fidelity,
             },

@@ -122,7 +122,7 @@ pub fn stages(config: &Config) -> Result<Vec<Stage<Config>>> {
                     PullParams {
                         cs,
                         pull,
-                        analysis: c.profile.bridges.analysis.clone(),
+                        analysis: c.profile.bridges.analysis,
                         mu,
                         ramp_interval_factor: ramp,
                         friction_cap: repulsive.then_some(rubble_dem::FrictionCap::Repulsive),

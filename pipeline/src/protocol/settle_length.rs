@@ -79,7 +79,7 @@ pub fn stages(
                 SummaryParams {
                     systems: sl.systems.clone(),
                     seeds: sl.seeds.clone(),
-                    geometry: sl.geometry.clone(),
+                    geometry: sl.geometry,
                     figures: c.paper.figures.clone(),
                 }
             },
